@@ -1,0 +1,48 @@
+//! `capstep`: one executable for every process of the pipeline and every tool.
+//!
+//! Exit codes (see `capstep_interfaces::exit`): 0 success, 1 the robot fell or
+//! a verification found a difference, 2 bad input or a process failed to start.
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+// Subcommand modules: one file each.
+
+#[derive(Parser)]
+#[command(name = "capstep", version, about = "Omnidirectional capture-step walking (Missura & Behnke)")]
+struct Cli {
+    #[command(subcommand)]
+    cmd: Cmd,
+}
+
+#[derive(Subcommand)]
+enum Cmd {
+    /// Run one process of the pipeline (spawned by `capstep launch`).
+    #[command(subcommand)]
+    Node(NodeCmd),
+}
+
+#[derive(Subcommand)]
+enum NodeCmd {}
+
+fn main() -> ExitCode {
+    tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env()
+                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info")),
+        )
+        .with_writer(std::io::stderr)
+        .init();
+    let cli = Cli::parse();
+    let result: anyhow::Result<ExitCode> = match cli.cmd {
+        Cmd::Node(node) => match node {},
+    };
+    match result {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("capstep: error: {e:#}");
+            ExitCode::from(capstep_interfaces::exit::BAD_INPUT)
+        }
+    }
+}
