@@ -1,1 +1,3 @@
 //! capstep-model
+
+pub mod robot;
