@@ -1,3 +1,4 @@
 //! capstep-model
 
+pub mod lip;
 pub mod robot;
