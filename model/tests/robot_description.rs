@@ -28,7 +28,11 @@ fn inertias_are_physical_and_match_the_drawn_primitives() {
     let r = Robot::builtin();
     for l in r.links() {
         let i = l.inertia;
-        assert!((i - i.transpose()).norm() < 1e-15, "{} not symmetric", l.name);
+        assert!(
+            (i - i.transpose()).norm() < 1e-15,
+            "{} not symmetric",
+            l.name
+        );
         let (a, b, c) = (i[(0, 0)], i[(1, 1)], i[(2, 2)]);
         // Principal moments of a real body satisfy the triangle inequality.
         assert!(a + b >= c && b + c >= a && a + c >= b, "{}", l.name);
@@ -144,10 +148,21 @@ fn file_loading_and_clear_errors() {
             "axis",
         ),
         (
-            DEFAULT_URDF.replacen("lower=\"0\" upper=\"2.4\"", "lower=\"-0.5\" upper=\"2.4\"", 1),
+            DEFAULT_URDF.replacen(
+                "lower=\"0\" upper=\"2.4\"",
+                "lower=\"-0.5\" upper=\"2.4\"",
+                1,
+            ),
             "limit",
         ),
-        (DEFAULT_URDF.replacen("<box size=\"0.2 0.1 0.03\"/>", "<sphere radius=\"0.1\"/>", 2), "box"),
+        (
+            DEFAULT_URDF.replacen(
+                "<box size=\"0.2 0.1 0.03\"/>",
+                "<sphere radius=\"0.1\"/>",
+                2,
+            ),
+            "box",
+        ),
     ];
     for (text, key) in cases {
         assert_ne!(text, DEFAULT_URDF, "case {key} did not change the file");
@@ -169,7 +184,12 @@ fn link_names_follow_the_joint_names() {
         for (i, l) in r.leg(side).links.iter().enumerate() {
             assert_eq!(l.name, format!("{}{}", side.prefix(), LEG_LINKS[i]));
         }
-        for (j, n) in r.leg(side).joints.iter().zip(capstep_interfaces::LegJoints::NAMES) {
+        for (j, n) in r
+            .leg(side)
+            .joints
+            .iter()
+            .zip(capstep_interfaces::LegJoints::NAMES)
+        {
             assert_eq!(j.name, format!("{}{n}", side.prefix()));
         }
     }

@@ -214,7 +214,13 @@ impl Robot {
     /// Height of the CoM reference point (origin of B) above the soles in the
     /// standing pose, m: the pendulum height of the LIP.
     pub fn standing_com_reference_height(&self) -> f64 {
-        -self.fk(&self.standing_pose()).left.sole.translation.vector.z
+        -self
+            .fk(&self.standing_pose())
+            .left
+            .sole
+            .translation
+            .vector
+            .z
     }
 
     /// Whole-body CoM in the standing pose relative to the left sole centre,

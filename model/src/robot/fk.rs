@@ -71,7 +71,9 @@ impl Fk {
 
     /// The whole-body CoM in the sole frame of `side`, m.
     pub fn com_in_sole(&self, side: Side) -> Vector3<f64> {
-        self.sole(side).inverse_transform_point(&self.com.into()).coords
+        self.sole(side)
+            .inverse_transform_point(&self.com.into())
+            .coords
     }
 
     /// Pose of the other sole in the sole frame of `side`.

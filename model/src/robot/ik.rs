@@ -56,7 +56,10 @@ impl std::fmt::Display for Unreachable {
                 angle,
                 lower,
                 upper,
-            } => write!(f, "{joint} = {angle:.4} rad outside [{lower:.4}, {upper:.4}]"),
+            } => write!(
+                f,
+                "{joint} = {angle:.4} rad outside [{lower:.4}, {upper:.4}]"
+            ),
         }
     }
 }
@@ -108,7 +111,9 @@ impl Solver<'_> {
     /// Hip-ankle distance for a knee angle, m.
     fn reach(&self, knee: f64) -> f64 {
         let (l1, l2) = (self.leg.thigh, self.leg.shank);
-        (l1 * l1 + l2 * l2 + 2.0 * l1 * l2 * knee.cos()).max(0.0).sqrt()
+        (l1 * l1 + l2 * l2 + 2.0 * l1 * l2 * knee.cos())
+            .max(0.0)
+            .sqrt()
     }
 
     fn solve(&mut self, sole: &Isometry3<f64>) -> Result<LegJoints, Unreachable> {
@@ -152,8 +157,14 @@ impl Solver<'_> {
         // pitch: v = Ry(-q₄)(0, 0, l₁) + (0, 0, l₂).
         let (s4, c4) = q4.sin_cos();
         let v = Vector3::new(-l1 * s4, 0.0, l1 * c4 + l2);
-        // d = Rx(-q₆) Ry(-q₅) v.
-        let q6 = self.limit(5, d.y.atan2(d.z))?;
+        // d = Rx(-q₆) Ry(-q₅) v: q₆ = atan(d_y / d_z), the branch with
+        // |q₆| < π/2 (the hip may lie above or below the ankle's pitch axis).
+        let roll = if d.z >= 0.0 {
+            d.y.atan2(d.z)
+        } else {
+            (-d.y).atan2(-d.z)
+        };
+        let q6 = self.limit(5, roll)?;
         let dp = Rotation3::from_axis_angle(&Vector3::x_axis(), q6) * d;
         let q5 = self.limit(4, wrap(v.x.atan2(v.z) - dp.x.atan2(dp.z)))?;
         // Hip rotation Rz(q₁) Rx(q₂) Ry(q₃).

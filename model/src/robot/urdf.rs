@@ -206,7 +206,10 @@ fn leg(urdf: &urdf_rs::Robot, side: Side) -> Result<Leg, String> {
             (Some(_), Some(_)) => return Err(format!("joint `{name}` is defined twice")),
         };
         if j.joint_type != urdf_rs::JointType::Revolute {
-            return Err(format!("joint `{name}` must be revolute, found {:?}", j.joint_type));
+            return Err(format!(
+                "joint `{name}` must be revolute, found {:?}",
+                j.joint_type
+            ));
         }
         if j.parent.link != parent || j.child.link != child {
             return Err(format!(
@@ -314,14 +317,22 @@ fn foot_geometry(urdf: &urdf_rs::Robot, side: Side) -> Result<FootGeometry, Stri
     };
     let size = match &c.geometry {
         urdf_rs::Geometry::Box { size } => size.0,
-        g => return Err(format!("link `{name}`: the collision must be a box, found {g:?}")),
+        g => {
+            return Err(format!(
+                "link `{name}`: the collision must be a box, found {g:?}"
+            ))
+        }
     };
     if !size.iter().all(|s| s.is_finite() && *s > 0.0) {
-        return Err(format!("link `{name}`: box size must be positive, found {size:?}"));
+        return Err(format!(
+            "link `{name}`: box size must be positive, found {size:?}"
+        ));
     }
     let o = pose(&c.origin, &format!("link `{name}` <collision>"))?;
     if o.rotation.angle() > EPS {
-        return Err(format!("link `{name}` <collision>: origin rpy must be 0 0 0"));
+        return Err(format!(
+            "link `{name}` <collision>: origin rpy must be 0 0 0"
+        ));
     }
     let centre = o.translation.vector;
     Ok(FootGeometry {
