@@ -1,0 +1,33 @@
+//! One balance cycle (`Balance::step`), on the limit cycle and after a push.
+
+use std::hint::black_box;
+
+use capstep_balance::pendulum_world::nominal_start;
+use capstep_balance::{Balance, BalanceInput, Law, Params};
+use criterion::{criterion_group, criterion_main, Criterion};
+
+fn bench(c: &mut Criterion) {
+    for law in [Law::Capstep, Law::Paper] {
+        let p = Params {
+            law,
+            ..Params::default()
+        };
+        let v = [0.2, 0.05, 0.2];
+        let mut com = nominal_start(&p, 1, v);
+        com[3] -= 0.1; // a push: no exchange at z_y = 0 shortcut
+        com[2] -= 0.01;
+        let mut b = Balance::new(p).expect("default parameters are valid");
+        let input = BalanceInput {
+            c: com,
+            lambda: 1,
+            v,
+            elapsed: Some(0.1),
+        };
+        c.bench_function(&format!("balance_cycle/{law:?}"), |bch| {
+            bch.iter(|| b.step(black_box(input)))
+        });
+    }
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
