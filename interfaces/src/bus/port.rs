@@ -1,0 +1,280 @@
+//! Publishers and subscribers of one topic. Each pairs an iceoryx2 data port
+//! with a port of the topic's event service: a publisher notifies after every
+//! send, a subscriber's listener is what a [`super::Waiter`] sleeps on.
+
+use core::cell::Cell;
+use core::fmt;
+
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher as IoxPublisher;
+use iceoryx2::port::subscriber::Subscriber as IoxSubscriber;
+use iceoryx2::prelude::*;
+use iceoryx2::service::port_factory::event::PortFactory as EventFactory;
+use iceoryx2::service::port_factory::publish_subscribe::PortFactory as PubSubFactory;
+
+use super::{BusError, HasHeader, InstanceName, TopicOptions};
+use crate::messages::Message;
+
+/// System-wide identity of a publisher port: [`Subscriber::try_recv_from`]
+/// tells which publisher sent a sample (e.g. the old or the new motion process
+/// during a hot-swap).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct PublisherId(pub u128);
+
+impl fmt::Display for PublisherId {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{:032x}", self.0)
+    }
+}
+
+/// Opens (or creates) the publish-subscribe service of `T` with the options of
+/// [`TopicOptions::of`], the same for every opener.
+fn pubsub<T: Message>(
+    node: &Node<ipc::Service>,
+    instance: &InstanceName,
+) -> Result<PubSubFactory<ipc::Service, T, ()>, BusError> {
+    let o = TopicOptions::of(T::TOPIC);
+    node.service_builder(&service_name::<T>(instance, "publish-subscribe")?)
+        .publish_subscribe::<T>()
+        .max_publishers(o.max_publishers)
+        .max_subscribers(o.max_subscribers)
+        .max_nodes(o.max_nodes)
+        .subscriber_max_buffer_size(o.subscriber_buffer)
+        .history_size(o.history)
+        .subscriber_max_borrowed_samples(o.borrowed_samples)
+        .enable_safe_overflow(true)
+        .open_or_create()
+        .map_err(|e| service_error::<T>(instance, "publish-subscribe", e))
+}
+
+/// Opens (or creates) the event service of `T`, with room for one notifier per
+/// publisher and one listener per subscriber.
+fn event<T: Message>(
+    node: &Node<ipc::Service>,
+    instance: &InstanceName,
+) -> Result<EventFactory<ipc::Service>, BusError> {
+    let o = TopicOptions::of(T::TOPIC);
+    node.service_builder(&service_name::<T>(instance, "event")?)
+        .event()
+        .max_notifiers(o.max_publishers)
+        .max_listeners(o.max_subscribers)
+        .max_nodes(o.max_nodes)
+        .open_or_create()
+        .map_err(|e| service_error::<T>(instance, "event", e))
+}
+
+fn service_name<T: Message>(
+    instance: &InstanceName,
+    pattern: &'static str,
+) -> Result<ServiceName, BusError> {
+    let name = instance.service_name(T::TOPIC);
+    ServiceName::new(&name).map_err(|e| service_error::<T>(instance, pattern, e))
+}
+
+fn service_error<T: Message>(
+    instance: &InstanceName,
+    pattern: &'static str,
+    e: impl fmt::Debug,
+) -> BusError {
+    BusError::Service {
+        topic: T::TOPIC,
+        instance: instance.to_string(),
+        pattern,
+        reason: format!("{e:?}"),
+    }
+}
+
+fn port_error<T: Message>(instance: &str, port: &'static str, e: impl fmt::Debug) -> BusError {
+    BusError::Port {
+        topic: T::TOPIC,
+        instance: instance.to_owned(),
+        port,
+        reason: format!("{e:?}"),
+    }
+}
+
+fn transfer_error<T: Message>(instance: &str, op: &'static str, e: impl fmt::Debug) -> BusError {
+    BusError::Transfer {
+        topic: T::TOPIC,
+        instance: instance.to_owned(),
+        op,
+        reason: format!("{e:?}"),
+    }
+}
+
+/// Publishes `T` on `capstep/<instance>/<T::TOPIC>` and wakes its subscribers.
+pub struct Publisher<T: Message> {
+    port: IoxPublisher<ipc::Service, T, ()>,
+    notifier: Notifier<ipc::Service>,
+    service: PubSubFactory<ipc::Service, T, ()>,
+    instance: String,
+}
+
+impl<T: Message> Publisher<T> {
+    pub(super) fn new(
+        node: &Node<ipc::Service>,
+        instance: &InstanceName,
+    ) -> Result<Self, BusError> {
+        let service = pubsub::<T>(node, instance)?;
+        let events = event::<T>(node, instance)?;
+        let i = instance.as_str();
+        Ok(Self {
+            port: service
+                .publisher_builder()
+                .create()
+                .map_err(|e| port_error::<T>(i, "publisher", e))?,
+            notifier: events
+                .notifier_builder()
+                .create()
+                .map_err(|e| port_error::<T>(i, "notifier", e))?,
+            service,
+            instance: i.to_owned(),
+        })
+    }
+
+    /// Sends a copy of `msg` to every subscriber, then notifies the topic's
+    /// event service so that their waiters wake. Returns the number of
+    /// subscribers the sample was delivered to.
+    pub fn publish(&self, msg: &T) -> Result<usize, BusError> {
+        let i = &self.instance;
+        let sample = self
+            .port
+            .loan_uninit()
+            .map_err(|e| transfer_error::<T>(i, "loan", e))?;
+        let delivered = sample
+            .write_payload(*msg)
+            .send()
+            .map_err(|e| transfer_error::<T>(i, "send", e))?;
+        self.notifier
+            .notify()
+            .map_err(|e| transfer_error::<T>(i, "notify", e))?;
+        Ok(delivered)
+    }
+
+    /// This publisher's identity, as [`Subscriber::try_recv_from`] reports it.
+    pub fn id(&self) -> PublisherId {
+        PublisherId(self.port.id().value())
+    }
+
+    /// Subscribers currently connected to the topic (in any process).
+    pub fn subscriber_count(&self) -> usize {
+        self.service.dynamic_config().number_of_subscribers()
+    }
+}
+
+/// Receives `T` from `capstep/<instance>/<T::TOPIC>`. Every received sample is
+/// copied out, so nothing stays borrowed from the publisher.
+pub struct Subscriber<T: Message> {
+    port: IoxSubscriber<ipc::Service, T, ()>,
+    listener: Listener<ipc::Service>,
+    service: PubSubFactory<ipc::Service, T, ()>,
+    /// A message taken from the port but not yet handed out (see
+    /// [`BusError::CycleAhead`]).
+    pending: Cell<Option<(T, PublisherId)>>,
+    instance: String,
+}
+
+impl<T: Message> Subscriber<T> {
+    pub(super) fn new(
+        node: &Node<ipc::Service>,
+        instance: &InstanceName,
+    ) -> Result<Self, BusError> {
+        let o = TopicOptions::of(T::TOPIC);
+        let service = pubsub::<T>(node, instance)?;
+        let events = event::<T>(node, instance)?;
+        let i = instance.as_str();
+        Ok(Self {
+            port: service
+                .subscriber_builder()
+                .buffer_size(o.subscriber_buffer)
+                .create()
+                .map_err(|e| port_error::<T>(i, "subscriber", e))?,
+            listener: events
+                .listener_builder()
+                .create()
+                .map_err(|e| port_error::<T>(i, "listener", e))?,
+            service,
+            pending: Cell::new(None),
+            instance: i.to_owned(),
+        })
+    }
+
+    /// The oldest message not yet received and the publisher that sent it, or
+    /// `None` when there is none. Never blocks.
+    pub fn try_recv_from(&self) -> Result<Option<(T, PublisherId)>, BusError> {
+        if let Some(p) = self.pending.take() {
+            return Ok(Some(p));
+        }
+        let sample = self
+            .port
+            .receive()
+            .map_err(|e| transfer_error::<T>(&self.instance, "receive", e))?;
+        Ok(sample.map(|s| (*s.payload(), PublisherId(s.origin().value()))))
+    }
+
+    /// The oldest message not yet received, or `None`. Never blocks.
+    pub fn try_recv(&self) -> Result<Option<T>, BusError> {
+        Ok(self.try_recv_from()?.map(|(m, _)| m))
+    }
+
+    /// Receives everything pending and returns the newest message, or `None`
+    /// when nothing was pending (e.g. to latch the latest request).
+    pub fn latest(&self) -> Result<Option<T>, BusError> {
+        let mut last = None;
+        while let Some(m) = self.try_recv()? {
+            last = Some(m);
+        }
+        Ok(last)
+    }
+
+    /// The message of cycle `k` if it has arrived, discarding messages of
+    /// earlier cycles; `None` when it has not arrived yet. Never blocks.
+    ///
+    /// A message of a later cycle is kept for the next call and reported as
+    /// [`BusError::CycleAhead`].
+    pub fn take_cycle(&self, k: u64) -> Result<Option<T>, BusError>
+    where
+        T: HasHeader,
+    {
+        while let Some((m, origin)) = self.try_recv_from()? {
+            let got = m.header().k;
+            if got == k {
+                return Ok(Some(m));
+            }
+            if got > k {
+                self.pending.set(Some((m, origin)));
+                return Err(BusError::CycleAhead {
+                    topic: T::TOPIC,
+                    instance: self.instance.clone(),
+                    want: k,
+                    got,
+                });
+            }
+        }
+        Ok(None)
+    }
+
+    /// Publishers currently connected to the topic (in any process).
+    pub fn publisher_count(&self) -> usize {
+        self.service.dynamic_config().number_of_publishers()
+    }
+}
+
+/// What a [`super::Waiter`] needs of a subscriber of any message type.
+pub trait Wakeable {
+    /// The topic, for error messages.
+    fn topic(&self) -> &'static str;
+    /// The listener of the topic's event service.
+    #[doc(hidden)]
+    fn listener(&self) -> &Listener<ipc::Service>;
+}
+
+impl<T: Message> Wakeable for Subscriber<T> {
+    fn topic(&self) -> &'static str {
+        T::TOPIC
+    }
+    fn listener(&self) -> &Listener<ipc::Service> {
+        &self.listener
+    }
+}
