@@ -1,0 +1,149 @@
+//! The estimator core: one [`Sensors`] sample in, one [`State`] out.
+
+use capstep_interfaces::messages::{Header, Sensors, State};
+use capstep_model::robot::{Fk, Robot, Side};
+use nalgebra::{
+    Isometry2, Isometry3, Point2, Point3, Quaternion, Translation3, UnitQuaternion, Vector3,
+};
+
+use crate::{Params, SupportTracker, VelocityFit};
+
+/// Sensors → CoM state `c = (c_x, ċ_x, c_y, ċ_y)` in S and support sign λ.
+///
+/// - Kinematics: `Robot::fk_with_attitude` of the measured joint angles and
+///   the IMU attitude (B → W) gives every pose in the frame with B's origin
+///   and W's axes; the IMU's yaw cancels out of everything reported.
+/// - S: origin at the support sole centre, z along W's z (up), x along the
+///   support sole's x axis projected on the ground (its heading).
+/// - `c_x, c_y`: the CoM reference point (origin of B, between the hips,
+///   paper §I) in S, unfiltered.
+/// - `ċ_x, ċ_y`: slope of the least-squares line through the last
+///   `velocity_window` positions ([`VelocityFit`], lag (N − 1)/2 cycles for an
+///   accelerating CoM). At a support exchange the stored positions are moved
+///   into the new S, so ċ stays continuous (the feet are assumed still on the
+///   ground then).
+/// - Non-finite joint angles or attitude, or a time that does not advance:
+///   the last valid state is held with `valid = false`.
+#[derive(Debug, Clone)]
+pub struct Estimator {
+    robot: Robot,
+    params: Params,
+    tracker: SupportTracker,
+    fit: VelocityFit,
+    last: Option<State>,
+    last_t: Option<f64>,
+    steps: u32,
+}
+
+/// Unit quaternion from (w, x, y, z), if finite and of roughly unit norm.
+fn attitude(q: &[f64; 4]) -> Option<UnitQuaternion<f64>> {
+    let q = Quaternion::new(q[0], q[1], q[2], q[3]);
+    let n = q.norm();
+    (n.is_finite() && (0.5..=1.5).contains(&n)).then(|| UnitQuaternion::from_quaternion(q))
+}
+
+/// The support frame S of `side`'s sole, in the frame of `fk`.
+fn support_frame(fk: &Fk, side: Side) -> Isometry3<f64> {
+    let sole = fk.sole(side);
+    let x = sole.rotation * Vector3::x();
+    Isometry3::from_parts(
+        Translation3::from(sole.translation.vector),
+        UnitQuaternion::from_axis_angle(&Vector3::z_axis(), x.y.atan2(x.x)),
+    )
+}
+
+fn planar(s: &Isometry3<f64>) -> Isometry2<f64> {
+    let t = s.translation.vector;
+    Isometry2::new(t.xy(), s.rotation.scaled_axis().z)
+}
+
+fn wrap(a: f64) -> f64 {
+    (a + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI
+}
+
+impl Estimator {
+    /// An estimator for `robot`; fails with a message naming the bad key.
+    pub fn new(robot: Robot, params: Params) -> Result<Self, String> {
+        params.validate()?;
+        Ok(Self {
+            robot,
+            params,
+            tracker: SupportTracker::new(params),
+            fit: VelocityFit::new(params.velocity_window),
+            last: None,
+            last_t: None,
+            steps: 0,
+        })
+    }
+
+    pub fn params(&self) -> &Params {
+        &self.params
+    }
+
+    /// Support sign λ currently assumed.
+    pub fn lambda(&self) -> i8 {
+        self.tracker.lambda()
+    }
+
+    /// One cycle.
+    pub fn step(&mut self, s: &Sensors) -> State {
+        let t = s.header.t;
+        let Some(att) = attitude(&s.imu_orientation) else {
+            return self.hold(s.header);
+        };
+        let time_ok = t.is_finite() && self.last_t.is_none_or(|t0| t > t0);
+        if !s.q.is_finite() || !time_ok {
+            return self.hold(s.header);
+        }
+        if self.last_t.is_some_and(|t0| t - t0 > self.params.max_gap) {
+            self.fit.reset();
+        }
+        self.last_t = Some(t);
+        let fk = self.robot.fk_with_attitude(&s.q, &att);
+        let heights = Side::BOTH.map(|side| fk.sole(side).translation.vector.z);
+        let old = self.tracker.support();
+        let upd = self.tracker.update(heights, s.foot_force);
+        let frame = support_frame(&fk, upd.support);
+        if upd.exchanged {
+            let new_from_old = planar(&frame).inverse() * planar(&support_frame(&fk, old));
+            self.fit.reframe(&new_from_old);
+            self.steps = self.steps.saturating_add(1);
+        }
+        // CoM reference point (origin of B) in S, eq. notation c of §V.
+        let c = frame.inverse_transform_point(&Point3::from(fk.com_reference()));
+        self.fit.push(t, Point2::new(c.x, c.y));
+        let v = self.fit.velocity();
+        let swing = fk.sole(upd.support.other());
+        let sw = frame.inverse_transform_point(&Point3::from(swing.translation.vector));
+        let sw_x = frame.rotation.inverse() * (swing.rotation * Vector3::x());
+        let (roll, pitch, yaw) = (frame.rotation.inverse() * att).euler_angles();
+        let vv = v.unwrap_or_default();
+        let state = State {
+            header: s.header,
+            c: [c.x, vv.x, c.y, vv.y],
+            lambda: self.tracker.lambda(),
+            support_exchange: upd.exchanged,
+            valid: v.is_some(),
+            steps: self.steps,
+            swing_foot: [sw.x, sw.y, sw.z, wrap(sw_x.y.atan2(sw_x.x))],
+            trunk_rpy: [roll, pitch, yaw],
+        };
+        if state.valid {
+            self.last = Some(state);
+        }
+        state
+    }
+
+    /// The last valid state with this cycle's header and `valid = false`.
+    fn hold(&self, header: Header) -> State {
+        let mut st = self.last.unwrap_or(State {
+            lambda: self.tracker.lambda(),
+            steps: self.steps,
+            ..State::default()
+        });
+        st.header = header;
+        st.valid = false;
+        st.support_exchange = false;
+        st
+    }
+}

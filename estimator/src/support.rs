@@ -1,0 +1,103 @@
+//! Support foot tracking and support-exchange detection from kinematics
+//! (and, optionally, the foot force sensors).
+
+use capstep_interfaces::messages::{LAMBDA_LEFT_SUPPORT, LAMBDA_RIGHT_SUPPORT};
+use capstep_model::robot::Side;
+
+use crate::Params;
+
+/// Which foot carries the robot, and whether this cycle changed it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct SupportUpdate {
+    pub support: Side,
+    /// True in the cycle the support changed.
+    pub exchanged: bool,
+}
+
+/// Support-exchange detector.
+///
+/// With the sole heights h (along z of W, from forward kinematics and the
+/// IMU attitude) and Δh = h_swing − h_support, the support passes to the
+/// swing foot when
+/// - it was lifted (Δh > `lift_height` at some cycle since the last
+///   exchange) and is back on the ground: Δh ≤ `touch_height`, or its normal
+///   force reached `contact_force` (early contact), or
+/// - the support sole is above the swing sole by more than `lower_margin`
+///   (the assumed support foot is the one in the air).
+///
+/// Standing on both feet therefore never toggles the support.
+#[derive(Debug, Clone)]
+pub struct SupportTracker {
+    params: Params,
+    support: Option<Side>,
+    armed: bool,
+}
+
+fn side_of(lambda: i8) -> Side {
+    if lambda == LAMBDA_RIGHT_SUPPORT {
+        Side::Right
+    } else {
+        Side::Left
+    }
+}
+
+impl SupportTracker {
+    pub fn new(params: Params) -> Self {
+        Self {
+            params,
+            support: None,
+            armed: false,
+        }
+    }
+
+    /// The current support foot (`initial_lambda`'s before the first update).
+    pub fn support(&self) -> Side {
+        self.support.unwrap_or(side_of(self.params.initial_lambda))
+    }
+
+    /// Support sign λ of the current support foot.
+    pub fn lambda(&self) -> i8 {
+        match self.support() {
+            Side::Left => LAMBDA_LEFT_SUPPORT,
+            Side::Right => LAMBDA_RIGHT_SUPPORT,
+        }
+    }
+
+    /// One cycle: sole heights (left, right) in m along z of W, normal foot
+    /// forces (left, right) in N (non-finite values are ignored).
+    pub fn update(&mut self, height: [f64; 2], force: [f64; 2]) -> SupportUpdate {
+        let p = &self.params;
+        let support = match self.support {
+            Some(s) => s,
+            None => {
+                // First cycle: the lower foot, or the configured one if level.
+                let d = height[1] - height[0];
+                let s = if d > p.touch_height {
+                    Side::Left
+                } else if d < -p.touch_height {
+                    Side::Right
+                } else {
+                    side_of(p.initial_lambda)
+                };
+                self.support = Some(s);
+                s
+            }
+        };
+        let swing = support.other();
+        let dh = height[swing.index()] - height[support.index()];
+        if dh > p.lift_height {
+            self.armed = true;
+        }
+        let f = force[swing.index()];
+        let loaded = p.contact_force > 0.0 && f.is_finite() && f >= p.contact_force;
+        let exchange = dh < -p.lower_margin || (self.armed && (dh <= p.touch_height || loaded));
+        if exchange {
+            self.support = Some(swing);
+            self.armed = false;
+        }
+        SupportUpdate {
+            support: self.support(),
+            exchanged: exchange,
+        }
+    }
+}
