@@ -8,6 +8,8 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 
 // Subcommand modules: one file each.
+mod bus_probe;
+mod echo;
 
 #[derive(Parser)]
 #[command(name = "capstep", version, about = "Omnidirectional capture-step walking (Missura & Behnke)")]
@@ -21,6 +23,11 @@ enum Cmd {
     /// Run one process of the pipeline (spawned by `capstep launch`).
     #[command(subcommand)]
     Node(NodeCmd),
+    /// Print each message of a topic as one JSON line.
+    Echo(echo::EchoArgs),
+    /// End-to-end probes of the bus (for tests).
+    #[command(subcommand, hide = true)]
+    BusProbe(bus_probe::ProbeCmd),
 }
 
 #[derive(Subcommand)]
@@ -37,6 +44,8 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result: anyhow::Result<ExitCode> = match cli.cmd {
         Cmd::Node(node) => match node {},
+        Cmd::Echo(args) => echo::run(args),
+        Cmd::BusProbe(cmd) => bus_probe::run(cmd),
     };
     match result {
         Ok(code) => code,

@@ -9,6 +9,7 @@ use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher as IoxPublisher;
 use iceoryx2::port::subscriber::Subscriber as IoxSubscriber;
+use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::*;
 use iceoryx2::service::port_factory::event::PortFactory as EventFactory;
 use iceoryx2::service::port_factory::publish_subscribe::PortFactory as PubSubFactory;
@@ -104,6 +105,11 @@ fn transfer_error<T: Message>(instance: &str, op: &'static str, e: impl fmt::Deb
 }
 
 /// Publishes `T` on `capstep/<instance>/<T::TOPIC>` and wakes its subscribers.
+///
+/// A sample lives in its publisher's shared memory: if the publishing process
+/// exits before a subscriber has taken it, the subscriber never sees it. A
+/// tool that sends one request keeps the publisher until it has been
+/// received (see [`Publisher::connect_late_subscribers`]).
 pub struct Publisher<T: Message> {
     port: IoxPublisher<ipc::Service, T, ()>,
     notifier: Notifier<ipc::Service>,
@@ -150,6 +156,22 @@ impl<T: Message> Publisher<T> {
             .notify()
             .map_err(|e| transfer_error::<T>(i, "notify", e))?;
         Ok(delivered)
+    }
+
+    /// Connects subscribers that appeared since the last publish, hands them
+    /// the history (the last sample) and wakes them. A publisher connects new
+    /// subscribers on every publish anyway; one that publishes rarely (a
+    /// request, a latched value) calls this while it waits, so that a late
+    /// subscriber gets the last sample. Wakes every subscriber of the topic.
+    pub fn connect_late_subscribers(&self) -> Result<(), BusError> {
+        let i = &self.instance;
+        self.port
+            .update_connections()
+            .map_err(|e| transfer_error::<T>(i, "connect", e))?;
+        self.notifier
+            .notify()
+            .map_err(|e| transfer_error::<T>(i, "notify", e))?;
+        Ok(())
     }
 
     /// This publisher's identity, as [`Subscriber::try_recv_from`] reports it.
