@@ -2,7 +2,9 @@
 //! the bus (a thin wrapper over iceoryx2).
 
 pub mod bus;
+pub mod config;
 pub mod exit;
 pub mod messages;
+pub mod scenario;
 
 pub use messages::*;

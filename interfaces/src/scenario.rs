@@ -1,0 +1,293 @@
+//! Scenario files: what happens during a run (pure parsing, no I/O besides
+//! [`Scenario::load`] reading the file).
+//!
+//! ```toml
+//! description = "stand, then walk forward, pushed from the side" # optional
+//! duration = 20.0                       # s, > 0
+//!
+//! [[velocity]]                          # velocity command segments
+//! at = 2.0                              # s, start of the segment, in [0, duration]
+//! v = [0.1, 0.0, 0.0]                   # V = (Vx m/s, Vy m/s, Vθ rad/s), heading frame
+//!
+//! [[push]]                              # an impulse on the trunk
+//! at = 5.0                              # s, in [0, duration]
+//! impulse = [0.0, 1.0, 0.0]             # N·s, world frame W
+//! ```
+//!
+//! Before the first velocity segment V = 0. Segments and pushes must be listed
+//! in the order of their times.
+
+use std::path::Path;
+
+use crate::config::{ConfigError, Table, TomlDoc};
+
+/// A velocity command V that holds from `at` until the next segment.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct VelocitySegment {
+    /// Start time, s.
+    pub at: f64,
+    /// V = (Vx, Vy, Vθ) in the robot's heading frame: m/s, m/s, rad/s.
+    pub v: [f64; 3],
+}
+
+/// A push on the trunk at a given time.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ScheduledPush {
+    /// Time, s.
+    pub at: f64,
+    /// Impulse on the trunk, N·s, in W.
+    pub impulse: [f64; 3],
+}
+
+/// A parsed scenario.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Scenario {
+    pub description: String,
+    /// Run length, s.
+    pub duration: f64,
+    pub velocity: Vec<VelocitySegment>,
+    pub pushes: Vec<ScheduledPush>,
+}
+
+impl Scenario {
+    /// Standing still for `duration` seconds: no command, no push.
+    pub fn standing(duration: f64) -> Self {
+        Self {
+            description: "stand still".to_owned(),
+            duration,
+            velocity: Vec::new(),
+            pushes: Vec::new(),
+        }
+    }
+
+    /// Reads and parses a scenario file. Errors name `path` as given.
+    pub fn load(path: &Path) -> Result<Self, ConfigError> {
+        let file = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|e| ConfigError {
+            file: file.clone(),
+            line: 0,
+            key: String::new(),
+            message: format!("cannot read scenario: {e}"),
+        })?;
+        Self::parse(&file, &text)
+    }
+
+    /// Parses the text of a scenario file named `file` (used in errors).
+    pub fn parse(file: &str, text: &str) -> Result<Self, ConfigError> {
+        let doc = TomlDoc::parse(file, text)?;
+        let mut root = doc.root();
+        let description = root.str("description")?.map(|s| s.value.to_owned());
+        let duration = root.require_f64("duration")?;
+        if duration.value <= 0.0 {
+            return Err(ConfigError {
+                file: file.to_owned(),
+                line: duration.line,
+                key: "duration".to_owned(),
+                message: format!("expected a duration > 0 s, found {}", duration.value),
+            });
+        }
+        let duration = duration.value;
+
+        let mut velocity = Vec::new();
+        for mut t in root.tables("velocity")? {
+            let at = time(
+                &mut t,
+                duration,
+                velocity.last().map(|s: &VelocitySegment| s.at),
+            )?;
+            let v = t
+                .f64_array::<3>("v")?
+                .ok_or_else(|| {
+                    t.error("v", "missing required key (3 finite numbers [Vx, Vy, Vθ])")
+                })?
+                .value;
+            t.finish()?;
+            velocity.push(VelocitySegment { at, v });
+        }
+
+        let mut pushes = Vec::new();
+        for mut t in root.tables("push")? {
+            let at = time(
+                &mut t,
+                duration,
+                pushes.last().map(|p: &ScheduledPush| p.at),
+            )?;
+            let impulse = t
+                .f64_array::<3>("impulse")?
+                .ok_or_else(|| t.error("impulse", "missing required key (3 finite numbers, N·s)"))?
+                .value;
+            t.finish()?;
+            pushes.push(ScheduledPush { at, impulse });
+        }
+        root.finish()?;
+        Ok(Self {
+            description: description.unwrap_or_default(),
+            duration,
+            velocity,
+            pushes,
+        })
+    }
+
+    /// The velocity command V in force at time `t` (zero before the first segment).
+    pub fn velocity_at(&self, t: f64) -> [f64; 3] {
+        self.velocity
+            .iter()
+            .rev()
+            .find(|s| s.at <= t)
+            .map(|s| s.v)
+            .unwrap_or([0.0; 3])
+    }
+}
+
+/// Reads the required `at` of a segment or push: within [0, duration] and not
+/// before the previous entry.
+fn time(t: &mut Table<'_, '_>, duration: f64, previous: Option<f64>) -> Result<f64, ConfigError> {
+    let at = t
+        .non_negative_f64("at")?
+        .ok_or_else(|| t.error("at", "missing required key (a time in s)"))?;
+    let err = |message: String| ConfigError {
+        line: at.line,
+        key: "at".to_owned(),
+        message,
+        ..t.error("at", "")
+    };
+    if at.value > duration {
+        return Err(err(format!(
+            "time {} s is after the scenario's duration {} s",
+            at.value, duration
+        )));
+    }
+    if let Some(p) = previous {
+        if at.value < p {
+            return Err(err(format!(
+                "time {} s is before the previous entry's {} s (list them in time order)",
+                at.value, p
+            )));
+        }
+    }
+    Ok(at.value)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const GOOD: &str = r#"description = "walk and push"
+duration = 10
+
+[[velocity]]
+at = 1.0
+v = [0.1, 0, 0]
+
+[[velocity]]
+at = 4
+v = [0.0, 0.05, 0.2]
+
+[[push]]
+at = 5.0
+impulse = [0.0, 1.0, 0.0]
+"#;
+
+    fn err(text: &str) -> ConfigError {
+        Scenario::parse("scenarios/x.toml", text).unwrap_err()
+    }
+
+    #[test]
+    fn parses_a_good_file() {
+        let s = Scenario::parse("g.toml", GOOD).unwrap();
+        assert_eq!(s.duration, 10.0);
+        assert_eq!(s.description, "walk and push");
+        assert_eq!(s.velocity.len(), 2);
+        assert_eq!(
+            s.pushes,
+            vec![ScheduledPush {
+                at: 5.0,
+                impulse: [0.0, 1.0, 0.0]
+            }]
+        );
+        assert_eq!(s.velocity_at(0.5), [0.0; 3]);
+        assert_eq!(s.velocity_at(1.0), [0.1, 0.0, 0.0]);
+        assert_eq!(s.velocity_at(9.0), [0.0, 0.05, 0.2]);
+    }
+
+    #[test]
+    fn bad_impulse_names_file_line_key() {
+        let e = err("duration = 10\n\n[[push]]\nat = 1\n\n\nimpulse = [1, 2]\n");
+        assert_eq!(
+            e.to_string(),
+            "scenarios/x.toml:7: key 'impulse': expected 3 finite numbers"
+        );
+        let e = err("duration = 10\n[[push]]\nat = 1\nimpulse = [1, nan, 0]\n");
+        assert_eq!((e.line, e.key.as_str()), (4, "impulse"));
+    }
+
+    #[test]
+    fn unknown_key() {
+        let e = err("duration = 10\n[[velocity]]\nat = 1\nv = [0, 0, 0]\nspeed = 3\n");
+        assert_eq!(
+            (e.file.as_str(), e.line, e.key.as_str()),
+            ("scenarios/x.toml", 5, "speed")
+        );
+        let e = err("duraton = 10\n");
+        assert_eq!(e.key, "duration", "missing duration reported first: {e}");
+        let e = err("duration = 10\nfoo = 1\n");
+        assert_eq!((e.line, e.key.as_str()), (2, "foo"));
+    }
+
+    #[test]
+    fn wrong_type() {
+        let e = err("duration = \"ten\"\n");
+        assert_eq!((e.line, e.key.as_str()), (1, "duration"));
+        let e = err("duration = 10\n[[push]]\nat = \"soon\"\nimpulse = [1, 0, 0]\n");
+        assert_eq!((e.line, e.key.as_str()), (3, "at"));
+        let e = err("duration = 10\npush = 3\n");
+        assert_eq!((e.line, e.key.as_str()), (2, "push"));
+    }
+
+    #[test]
+    fn missing_required_keys() {
+        let e = err("description = \"x\"\n");
+        assert_eq!((e.line, e.key.as_str()), (1, "duration"));
+        let e = err("duration = 10\n\n[[push]]\nat = 1\n");
+        assert_eq!((e.line, e.key.as_str()), (3, "impulse"), "{e}");
+        let e = err("duration = 10\n\n[[velocity]]\nv = [0, 0, 0]\n");
+        assert_eq!((e.line, e.key.as_str()), (3, "at"), "{e}");
+    }
+
+    #[test]
+    fn non_finite_and_negative_times() {
+        let e = err("duration = inf\n");
+        assert_eq!((e.line, e.key.as_str()), (1, "duration"));
+        let e = err("duration = -3\n");
+        assert_eq!((e.line, e.key.as_str()), (1, "duration"));
+        let e = err("duration = 10\n[[push]]\nat = -1\nimpulse = [1, 0, 0]\n");
+        assert_eq!((e.line, e.key.as_str()), (3, "at"));
+        let e = err("duration = 10\n[[velocity]]\nat = 1\nv = [0, -inf, 0]\n");
+        assert_eq!((e.line, e.key.as_str()), (4, "v"));
+    }
+
+    #[test]
+    fn events_after_duration_or_out_of_order() {
+        let e = err("duration = 10\n[[push]]\nat = 11\nimpulse = [1, 0, 0]\n");
+        assert_eq!((e.line, e.key.as_str()), (3, "at"));
+        assert!(e.message.contains("after the scenario's duration"), "{e}");
+        let e = err("duration = 10\n[[velocity]]\nat = 12\nv = [0, 0, 0]\n");
+        assert_eq!((e.line, e.key.as_str()), (3, "at"));
+        let e = err(
+            "duration = 10\n[[push]]\nat = 5\nimpulse = [1, 0, 0]\n[[push]]\nat = 2\nimpulse = [1, 0, 0]\n",
+        );
+        assert_eq!((e.line, e.key.as_str()), (6, "at"));
+    }
+
+    #[test]
+    fn syntax_error_names_line() {
+        let e = err("duration = 10\n[[push]\nat = 1\n");
+        assert_eq!((e.file.as_str(), e.line), ("scenarios/x.toml", 2));
+    }
+
+    #[test]
+    fn unreadable_file() {
+        let e = Scenario::load(Path::new("/nonexistent/s.toml")).unwrap_err();
+        assert_eq!((e.file.as_str(), e.line), ("/nonexistent/s.toml", 0));
+    }
+}

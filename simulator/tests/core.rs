@@ -1,0 +1,257 @@
+//! Physics checks of the simulator core against the task's thresholds and
+//! physical laws. Run in release (`cargo test --release -p capstep-simulator`).
+
+use capstep_simulator::{sim::default_standing, CycleInput, Observation, Sim, SimConfig};
+
+fn held(sim: &Sim, push: Option<[f64; 3]>) -> CycleInput {
+    CycleInput {
+        q: sim.standing(),
+        push,
+        ..Default::default()
+    }
+}
+
+fn new_sim(cfg: SimConfig) -> Sim {
+    Sim::new(cfg, default_standing()).expect("the shared robot loads")
+}
+
+/// Runs `seconds` of held standing, with optional pushes at given cycle numbers.
+fn run(sim: &mut Sim, seconds: f64, pushes: &[(u64, [f64; 3])]) -> Vec<Observation> {
+    let cycles = (seconds / sim.period()).round() as u64;
+    let mut out = vec![sim.observe()];
+    for _ in 0..cycles {
+        let push = pushes.iter().find(|(k, _)| *k == sim.k()).map(|(_, j)| *j);
+        out.push(sim.step(&held(sim, push)).expect("finite targets"));
+    }
+    out
+}
+
+fn distance(a: [f64; 3], b: [f64; 3]) -> f64 {
+    (0..3).map(|i| (a[i] - b[i]).powi(2)).sum::<f64>().sqrt()
+}
+
+fn horizontal_distance(a: [f64; 3], b: [f64; 3]) -> f64 {
+    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt()
+}
+
+#[test]
+fn stands_30_s_held_without_falling_or_drifting() {
+    let mut sim = new_sim(SimConfig::default());
+    let obs = run(&mut sim, 30.0, &[]);
+    let first = obs[0].truth;
+    let last = obs.last().unwrap().truth;
+    assert!(!last.fallen, "fell while held");
+    let drift = obs
+        .iter()
+        .map(|o| horizontal_distance(o.truth.trunk_pos, first.trunk_pos))
+        .fold(0.0, f64::max);
+    assert!(drift < 0.01, "trunk drifted {drift} m horizontally");
+    // Standing still: CoM height within 1 cm of nominal, both feet loaded and
+    // carrying the weight m g (within 2 %), accelerometer reads +g along z.
+    assert!((last.com[2] - sim.nominal_com_height()).abs() < 0.01);
+    assert_eq!(last.contact, [true, true]);
+    let s = obs.last().unwrap().sensors;
+    let weight = sim.mass() * 9.81;
+    let load = s.foot_force[0] + s.foot_force[1];
+    assert!(
+        (load - weight).abs() < 0.02 * weight,
+        "feet carry {load} N of {weight} N"
+    );
+    assert!((s.accel[2] - 9.81).abs() < 0.05, "accel {:?}", s.accel);
+    assert!(s.gyro.iter().all(|w| w.abs() < 1e-2), "gyro {:?}", s.gyro);
+    assert!(
+        (sim.mass() - 13.5).abs() < 1e-3,
+        "URDF mass is 13.5 kg, got {}",
+        sim.mass()
+    );
+}
+
+#[test]
+fn one_newton_second_pushes_from_six_directions_are_survived_and_delivered() {
+    let r = std::f64::consts::FRAC_1_SQRT_2;
+    let directions = [
+        [1.0, 0.0, 0.0],
+        [-1.0, 0.0, 0.0],
+        [0.0, 1.0, 0.0],
+        [0.0, -1.0, 0.0],
+        [r, r, 0.0],
+        [-r, r, 0.0],
+    ];
+    for j in directions {
+        let mut sim = new_sim(SimConfig::default());
+        let obs = run(&mut sim, 3.0, &[(50, j)]);
+        let last = obs.last().unwrap().truth;
+        assert!(!last.fallen, "fell after push {j:?}");
+        let pushes = sim.pushes();
+        assert_eq!(pushes.len(), 1);
+        let p = pushes[0];
+        assert!((p.at - 0.5).abs() < 1e-12);
+        let err = distance(p.momentum_change, j);
+        assert!(
+            err < 0.01,
+            "push {j:?}: momentum change {:?}",
+            p.momentum_change
+        );
+        // Over the push's physics step, with gravity and the ground's reported
+        // contact impulses removed: rapier's contact impulses close this
+        // balance only to a few percent (see `PushMeasurement`).
+        let err = distance(p.momentum_change_step, j);
+        assert!(
+            err < 0.05,
+            "push {j:?}: step momentum change {:?}",
+            p.momentum_change_step
+        );
+        // The push moved the robot: the CoM velocity right after it points along J.
+        let v = obs[51].truth.com_vel;
+        assert!(
+            v[0] * j[0] + v[1] * j[1] > 0.0,
+            "CoM velocity {v:?} after push {j:?}"
+        );
+    }
+}
+
+#[test]
+fn in_the_air_a_push_changes_the_momentum_by_exactly_the_impulse() {
+    // Dropped from 0.5 m: no contact during the push step, so over that step
+    // Δp = J − m g dt ẑ by Newton's second law, measured from the link velocities.
+    for j in [
+        [1.0, 0.0, 0.0],
+        [0.0, -1.0, 0.0],
+        [0.3, 0.4, 1.2],
+        [-2.0, 1.0, -0.5],
+    ] {
+        let cfg = SimConfig {
+            drop_height: 0.5,
+            ..SimConfig::default()
+        };
+        let mut sim = new_sim(cfg);
+        run(&mut sim, 0.05, &[(2, j)]);
+        let p = sim.pushes()[0];
+        let norm = distance(j, [0.0; 3]);
+        assert!(
+            distance(p.momentum_change_step, j) < 1e-3 * norm,
+            "{j:?}: {p:?}"
+        );
+        assert!(distance(p.momentum_change, j) < 1e-3 * norm, "{j:?}: {p:?}");
+    }
+}
+
+#[test]
+fn momentum_balance_holds_without_a_push() {
+    // Validates the contact-impulse bookkeeping the push measurement relies on:
+    // over a physics step Δp = −m g dt ẑ + Σ contact impulses.
+    let mut sim = new_sim(SimConfig::default());
+    run(&mut sim, 0.5, &[]);
+    let before = capstep_simulator::measure::com_and_momentum(sim.world()).1;
+    sim.physics_step();
+    let after = capstep_simulator::measure::com_and_momentum(sim.world()).1;
+    let contact = capstep_simulator::measure::robot_contact_impulse(sim.world());
+    let g = -sim.mass() * 9.81 * sim.config().dt();
+    let residual = [
+        after[0] - before[0] - contact[0],
+        after[1] - before[1] - contact[1],
+        after[2] - before[2] - g - contact[2],
+    ];
+    assert!(
+        contact[2] > 0.9 * -g,
+        "ground holds the robot up: {contact:?} vs {g}"
+    );
+    assert!(
+        residual.iter().all(|r| r.abs() < 1e-3),
+        "residual {residual:?}"
+    );
+}
+
+#[test]
+fn same_inputs_give_bit_identical_sensor_streams() {
+    let mut cfg = SimConfig::default();
+    cfg.noise.q_std = 1e-3;
+    cfg.noise.gyro_std = 1e-2;
+    cfg.noise.q_quantum = 1e-4;
+    cfg.noise.seed = 11;
+    let streams: Vec<Vec<_>> = (0..2)
+        .map(|_| {
+            let mut sim = new_sim(cfg.clone());
+            run(&mut sim, 2.0, &[(30, [0.0, 0.8, 0.0])])
+                .iter()
+                .map(|o| o.sensors)
+                .collect()
+        })
+        .collect();
+    assert_eq!(streams[0].len(), 201);
+    for (a, b) in streams[0].iter().zip(&streams[1]) {
+        // Compare bits, not values: -0.0 == 0.0 and NaN != NaN would hide differences.
+        let bits = |s: &capstep_interfaces::Sensors| {
+            let mut v: Vec<u64> =
+                s.q.to_array()
+                    .iter()
+                    .chain(s.qd.to_array().iter())
+                    .map(|x| x.to_bits())
+                    .collect();
+            v.extend(
+                s.imu_orientation
+                    .iter()
+                    .chain(&s.gyro)
+                    .chain(&s.accel)
+                    .chain(&s.foot_force)
+                    .map(|x| x.to_bits()),
+            );
+            v
+        };
+        assert_eq!(bits(a), bits(b), "cycle {}", a.header.k);
+    }
+    // And the noise is really on: a different seed gives a different stream.
+    cfg.noise.seed = 12;
+    let mut sim = new_sim(cfg);
+    let other: Vec<_> = run(&mut sim, 0.1, &[])
+        .iter()
+        .map(|o| o.sensors.q)
+        .collect();
+    assert_ne!(other[1], streams[0][1].q);
+}
+
+#[test]
+fn limp_robot_falls_and_fall_detection_fires() {
+    let cfg = SimConfig {
+        kp: 0.0,
+        kd: 0.0,
+        ..SimConfig::default()
+    };
+    let mut sim = new_sim(cfg);
+    let obs = run(&mut sim, 3.0, &[]);
+    let first_fallen = obs
+        .iter()
+        .position(|o| o.truth.fallen)
+        .expect("limp robot falls");
+    let o = obs[first_fallen].truth;
+    let up_z = 1.0 - 2.0 * (o.trunk_quat[1].powi(2) + o.trunk_quat[2].powi(2));
+    let tilted = up_z < std::f64::consts::FRAC_PI_4.cos();
+    let low = o.com[2] < 0.5 * sim.nominal_com_height();
+    assert!(tilted || low, "fallen flag without tilt or low CoM: {o:?}");
+    assert!(obs[..first_fallen].iter().all(|o| !o.truth.fallen));
+    assert!(obs.last().unwrap().truth.fallen, "fallen flag is latched");
+}
+
+#[test]
+fn bad_rates_are_config_errors() {
+    let cfg = SimConfig {
+        physics_hz: 1000.0,
+        control_hz: 300.0,
+        ..SimConfig::default()
+    };
+    assert!(matches!(
+        Sim::new(cfg, default_standing()),
+        Err(capstep_simulator::SimError::Config(_))
+    ));
+}
+
+#[test]
+fn non_finite_targets_are_rejected_and_held() {
+    let mut sim = new_sim(SimConfig::default());
+    let mut input = held(&sim, None);
+    input.q.left.knee = f64::NAN;
+    assert!(sim.step(&input).is_err());
+    let o = sim.step(&held(&sim, None)).unwrap();
+    assert!(!o.truth.fallen);
+    assert!(o.sensors.q.is_finite());
+}
