@@ -309,3 +309,21 @@ fn clamped_ik_gives_the_nearest_solution_within_limits() {
     assert!((got.norm() - (r.thigh_length() + r.shank_length())).abs() < 1e-9);
     assert!(fk.sole.rotation.angle_to(&target.rotation) < 1e-9);
 }
+
+#[test]
+fn link_poses_name_every_link_once() {
+    let r = robot();
+    let fk = r.fk(&r.standing_pose());
+    let poses: Vec<_> = r.link_poses(&fk).collect();
+    assert_eq!(poses.len(), 13);
+    assert_eq!(poses[0], ("trunk", Isometry3::identity()));
+    let foot = poses
+        .iter()
+        .find(|(n, _)| *n == "right_foot")
+        .expect("right foot");
+    assert_eq!(foot.1, *fk.right.foot());
+    let mut names: Vec<_> = poses.iter().map(|p| p.0).collect();
+    names.sort_unstable();
+    names.dedup();
+    assert_eq!(names.len(), 13);
+}

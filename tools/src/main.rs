@@ -8,6 +8,8 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 
 // Subcommand modules: one file each.
+mod cmd;
+mod launch;
 mod bus_probe;
 mod echo;
 
@@ -23,6 +25,13 @@ enum Cmd {
     /// Run one process of the pipeline (spawned by `capstep launch`).
     #[command(subcommand)]
     Node(NodeCmd),
+    /// Start the process set of a launch file, watch it, stop it, report.
+    Launch(launch::LaunchArgs),
+    /// Send a velocity command V to a running instance.
+    #[command(name = "cmd")]
+    Velocity(cmd::CmdArgs),
+    /// Push the robot of a running instance: an impulse on the trunk.
+    Push(cmd::PushArgs),
     /// Print each message of a topic as one JSON line.
     Echo(echo::EchoArgs),
     /// End-to-end probes of the bus (for tests).
@@ -44,6 +53,9 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result: anyhow::Result<ExitCode> = match cli.cmd {
         Cmd::Node(node) => match node {},
+        Cmd::Launch(args) => launch::main(args),
+        Cmd::Velocity(args) => cmd::cmd(args),
+        Cmd::Push(args) => cmd::push(args),
         Cmd::Echo(args) => echo::run(args),
         Cmd::BusProbe(cmd) => bus_probe::run(cmd),
     };

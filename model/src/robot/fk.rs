@@ -142,6 +142,19 @@ impl Robot {
         }
     }
 
+    /// Every link's URDF name with its pose from `fk` (for transforms in a
+    /// viewer): the trunk, then the left leg's and the right leg's links.
+    pub fn link_poses<'a>(
+        &'a self,
+        fk: &'a Fk,
+    ) -> impl Iterator<Item = (&'a str, Isometry3<f64>)> + 'a {
+        let legs = Side::BOTH.into_iter().flat_map(move |side| {
+            let names = self.leg(side).links.iter().map(|l| l.name.as_str());
+            names.zip(fk.leg(side).links)
+        });
+        std::iter::once((self.trunk.name.as_str(), fk.trunk)).chain(legs)
+    }
+
     /// Forward kinematics in the frame with the origin of B and the axes of W,
     /// given the trunk attitude (B → W, e.g. from the IMU).
     pub fn fk_with_attitude(&self, q: &Legs, attitude: &UnitQuaternion<f64>) -> Fk {

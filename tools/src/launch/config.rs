@@ -1,0 +1,314 @@
+//! `launch.toml`: global settings and one `[process.<name>]` table per
+//! process. Every check names file, line and key ([`ConfigError`]); nothing
+//! is started when any check fails.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use capstep_interfaces::config::ConfigError;
+
+use super::params::validate_params;
+use super::toml_read::{At, Doc, Tab};
+
+/// How the simulator paces cycles (see DESIGN.md, "One cycle").
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Mode {
+    /// Step only when `JointTargets[k]` has arrived: deterministic.
+    Lockstep,
+    /// Pace to the wall clock; late targets are missed deadlines.
+    Realtime,
+}
+
+impl Mode {
+    /// The node flag for this mode.
+    pub fn flag(self) -> &'static str {
+        match self {
+            Mode::Lockstep => "--lockstep",
+            Mode::Realtime => "--realtime",
+        }
+    }
+}
+
+/// What to do when a process exits. Parsed and stored; acting on it is a
+/// later issue (the launcher currently treats any early exit as a failure).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Restart {
+    Never,
+    OnFailure,
+    Always,
+}
+
+/// One `[process.<name>]` table.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ProcessSpec {
+    /// The table's name, e.g. `balance`; prefixes the process's output.
+    pub name: String,
+    /// Line of the `[process.<name>]` header.
+    pub line: usize,
+    /// Executable and leading arguments; `None` means this executable with
+    /// `node <name>` (a capstep node, which also gets the standard flags).
+    pub program: Option<At<Vec<String>>>,
+    /// Extra arguments, appended last.
+    pub args: Vec<String>,
+    /// Extra environment variables.
+    pub env: BTreeMap<String, String>,
+    pub enabled: bool,
+    /// Whether the launcher waits for this process to print `ready` before
+    /// starting the simulator; `None`: yes for capstep nodes, no for
+    /// custom programs.
+    pub wait_ready: Option<bool>,
+    pub restart: Restart,
+    pub max_restarts: u64,
+    /// Delay before a restart, ms.
+    pub backoff_ms: u64,
+    /// The layer's parameters, validated, as JSON; `None` when the table has
+    /// no `params`.
+    pub params: Option<serde_json::Value>,
+}
+
+/// A parsed, checked launch file.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LaunchConfig {
+    /// The file as named to the user (`<embedded>/launch.toml` for the
+    /// built-in one).
+    pub file: String,
+    /// Directory that relative paths in the file are resolved against.
+    pub dir: PathBuf,
+    /// Control rate, Hz: one cycle of every layer per control period.
+    pub control_hz: f64,
+    /// Physics rate, Hz; a whole multiple of `control_hz`.
+    pub physics_hz: f64,
+    pub mode: Mode,
+    /// Bus prefix of this run: services are `capstep/<instance>/<topic>`.
+    pub instance: Option<String>,
+    /// MCAP log path (used by the logger, a later issue).
+    pub log: Option<PathBuf>,
+    /// Default run duration, s.
+    pub duration: Option<f64>,
+    /// Default scenario, resolved against `dir`; checked to exist.
+    pub scenario: Option<PathBuf>,
+    /// Processes in file order.
+    pub processes: Vec<ProcessSpec>,
+}
+
+/// Default control rate, Hz (the paper's robots run their gait at 100 Hz).
+pub const DEFAULT_CONTROL_HZ: f64 = 100.0;
+/// Default physics rate, Hz.
+pub const DEFAULT_PHYSICS_HZ: f64 = 1000.0;
+
+/// A name usable in a bus service name and a prefix: `[A-Za-z0-9_-]+`.
+pub fn valid_name(s: &str) -> bool {
+    !s.is_empty()
+        && s.len() <= 64
+        && s.chars()
+            .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
+}
+
+impl LaunchConfig {
+    /// Parses and checks `text`, read from `file` (as named to the user),
+    /// with relative paths resolved against `dir`.
+    pub fn parse(file: &str, dir: &Path, text: &str) -> Result<Self, ConfigError> {
+        let doc = Doc::parse(file, text)?;
+        let mut root = doc.root();
+        let control = root.positive_f64("control_hz")?;
+        let physics = root.positive_f64("physics_hz")?;
+        let control_hz = control.as_ref().map_or(DEFAULT_CONTROL_HZ, |a| a.value);
+        let physics_hz = physics.as_ref().map_or(DEFAULT_PHYSICS_HZ, |a| a.value);
+        check_rates(
+            &doc,
+            control_hz,
+            physics_hz,
+            physics.as_ref().or(control.as_ref()),
+        )?;
+        let mode = match root.str("mode")? {
+            None => Mode::Lockstep,
+            Some(At {
+                value: "lockstep", ..
+            }) => Mode::Lockstep,
+            Some(At {
+                value: "realtime", ..
+            }) => Mode::Realtime,
+            Some(At { value, line }) => {
+                return Err(err(
+                    &doc,
+                    line,
+                    "mode",
+                    format!("expected \"lockstep\" or \"realtime\", found \"{value}\""),
+                ))
+            }
+        };
+        let instance = match root.str("instance")? {
+            Some(At { value, line }) if !valid_name(value) => {
+                return Err(err(
+                    &doc,
+                    line,
+                    "instance",
+                    format!("\"{value}\" is not a valid instance name (1-64 of A-Z a-z 0-9 _ -)"),
+                ))
+            }
+            other => other.map(|a| a.value.to_owned()),
+        };
+        let log = root.str("log")?.map(|a| dir.join(a.value));
+        let duration = root.positive_f64("duration")?.map(|a| a.value);
+        let scenario = match root.str("scenario")? {
+            Some(At { value, line }) => {
+                let p = dir.join(value);
+                if !p.is_file() {
+                    return Err(err(
+                        &doc,
+                        line,
+                        "scenario",
+                        format!("no such file: {}", p.display()),
+                    ));
+                }
+                Some(p)
+            }
+            None => None,
+        };
+        let mut processes = Vec::new();
+        if let Some(mut table) = root.table("process")? {
+            for e in table.entries() {
+                if !valid_name(e.key) {
+                    return Err(doc.error(
+                        &e.key_span,
+                        e.key,
+                        "process names are 1-64 of A-Z a-z 0-9 _ -",
+                    ));
+                }
+                let mut t = table.entry_table(&e)?;
+                processes.push(process(&doc, e.key, &mut t)?);
+                t.finish()?;
+            }
+            table.finish()?;
+        }
+        root.finish()?;
+        Ok(Self {
+            file: file.to_owned(),
+            dir: dir.to_owned(),
+            control_hz,
+            physics_hz,
+            mode,
+            instance,
+            log,
+            duration,
+            scenario,
+            processes,
+        })
+    }
+
+    /// The enabled processes, in file order.
+    pub fn enabled(&self) -> impl Iterator<Item = &ProcessSpec> {
+        self.processes.iter().filter(|p| p.enabled)
+    }
+}
+
+fn err(doc: &Doc<'_>, line: usize, key: &str, message: String) -> ConfigError {
+    ConfigError {
+        file: doc.file().to_owned(),
+        line,
+        key: key.to_owned(),
+        message,
+    }
+}
+
+/// The simulator takes `physics_hz / control_hz` physics steps per control
+/// cycle, so the ratio must be a whole number ≥ 1.
+fn check_rates(
+    doc: &Doc<'_>,
+    control_hz: f64,
+    physics_hz: f64,
+    at: Option<&At<f64>>,
+) -> Result<(), ConfigError> {
+    let ratio = physics_hz / control_hz;
+    if ratio < 1.0 - 1e-9 || (ratio - ratio.round()).abs() > 1e-9 * ratio.max(1.0) {
+        let line = at.map_or(0, |a| a.line);
+        return Err(err(
+            doc,
+            line,
+            "physics_hz",
+            format!(
+            "physics_hz ({physics_hz} Hz) must be a whole multiple of control_hz ({control_hz} Hz)"
+        ),
+        ));
+    }
+    Ok(())
+}
+
+fn process(doc: &Doc<'_>, name: &str, t: &mut Tab<'_, '_>) -> Result<ProcessSpec, ConfigError> {
+    let line = t.line();
+    let program = t.str_list("program")?;
+    if let Some(At { value, line }) = &program {
+        if value.first().is_none_or(|p| p.is_empty()) {
+            return Err(err(
+                doc,
+                *line,
+                "program",
+                "expected a non-empty program name".into(),
+            ));
+        }
+    }
+    let args = t.str_list("args")?.map(|a| a.value).unwrap_or_default();
+    let mut env = BTreeMap::new();
+    if let Some(mut et) = t.table("env")? {
+        for e in et.entries() {
+            match e.value.get_ref() {
+                toml::de::DeValue::String(s) => {
+                    env.insert(e.key.to_owned(), s.to_string());
+                }
+                other => {
+                    return Err(doc.error(
+                        &e.key_span,
+                        e.key,
+                        format!(
+                            "expected a string, found {}",
+                            super::toml_read::describe(other)
+                        ),
+                    ))
+                }
+            }
+        }
+        et.finish()?;
+    }
+    let enabled = t.bool("enabled")?.is_none_or(|a| a.value);
+    let wait_ready = t.bool("wait_ready")?.map(|a| a.value);
+    let restart = match t.str("restart")? {
+        None => Restart::Never,
+        Some(At { value: "never", .. }) => Restart::Never,
+        Some(At {
+            value: "on-failure",
+            ..
+        }) => Restart::OnFailure,
+        Some(At {
+            value: "always", ..
+        }) => Restart::Always,
+        Some(At { value, line }) => {
+            return Err(err(
+                doc,
+                line,
+                "restart",
+                format!("expected \"never\", \"on-failure\" or \"always\", found \"{value}\""),
+            ))
+        }
+    };
+    let max_restarts = t.u64("max_restarts")?.map_or(0, |a| a.value);
+    let backoff_ms = t.u64("backoff_ms")?.map_or(0, |a| a.value);
+    let params = match t.raw("params") {
+        Some((v, span)) => Some(validate_params(doc, name, v, &span)?),
+        None => None,
+    };
+    Ok(ProcessSpec {
+        name: name.to_owned(),
+        line,
+        program,
+        args,
+        env,
+        enabled,
+        wait_ready,
+        restart,
+        max_restarts,
+        backoff_ms,
+        params,
+    })
+}

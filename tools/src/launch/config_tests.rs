@@ -1,0 +1,223 @@
+//! Each error class of `launch.toml`, asserting file, line and key; and the
+//! parsing of a good file and of the built-in one.
+
+use std::path::{Path, PathBuf};
+
+use capstep_interfaces::config::ConfigError;
+
+use super::config::{LaunchConfig, Mode, Restart};
+use super::plan::{plan, RunSettings, SIMULATOR};
+
+fn parse(text: &str) -> Result<LaunchConfig, ConfigError> {
+    LaunchConfig::parse("t/launch.toml", Path::new("."), text)
+}
+
+/// Asserts that `text` fails at `line` with `key`; returns the message.
+fn fails(text: &str, line: usize, key: &str) -> String {
+    let e = parse(text).expect_err("expected an error");
+    assert_eq!(e.file, "t/launch.toml", "{e}");
+    assert_eq!((e.line, e.key.as_str()), (line, key), "{e}");
+    assert!(
+        e.to_string()
+            .starts_with(&format!("t/launch.toml:{line}: key '{key}': ")),
+        "{e}"
+    );
+    e.message
+}
+
+fn tmpdir(tag: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("capstep-cfgtest-{tag}-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+#[test]
+fn good_file_parses_with_defaults_and_order() {
+    let c = parse(
+        "control_hz = 125\nphysics_hz = 500.0\nmode = \"realtime\"\ninstance = \"run-1\"\nduration = 2.5\n\
+         [process.motion]\nargs = [\"--x\"]\nenv = { A = \"1\" }\nrestart = \"on-failure\"\nmax_restarts = 3\nbackoff_ms = 250\n\
+         [process.motion.params]\nxi = 0.25\n\
+         [process.helper]\nprogram = [\"sleep\", \"30\"]\nenabled = false\n",
+    )
+    .unwrap();
+    assert_eq!(
+        (c.control_hz, c.physics_hz, c.mode),
+        (125.0, 500.0, Mode::Realtime)
+    );
+    assert_eq!(c.instance.as_deref(), Some("run-1"));
+    assert_eq!(c.duration, Some(2.5));
+    let names: Vec<_> = c.processes.iter().map(|p| p.name.as_str()).collect();
+    assert_eq!(names, ["motion", "helper"]);
+    let m = &c.processes[0];
+    assert_eq!(
+        (m.line, m.restart, m.max_restarts, m.backoff_ms),
+        (6, Restart::OnFailure, 3, 250)
+    );
+    assert_eq!(m.args, ["--x"]);
+    assert_eq!(m.env.get("A").map(String::as_str), Some("1"));
+    assert_eq!(m.params, Some(serde_json::json!({"xi": 0.25})));
+    let h = &c.processes[1];
+    assert!(!h.enabled);
+    assert_eq!(
+        h.program.as_ref().map(|p| p.value.clone()),
+        Some(vec!["sleep".into(), "30".into()])
+    );
+    assert_eq!(c.enabled().count(), 1);
+    let d = parse("").unwrap();
+    assert_eq!(
+        (d.control_hz, d.physics_hz, d.mode),
+        (100.0, 1000.0, Mode::Lockstep)
+    );
+}
+
+#[test]
+fn unknown_keys() {
+    let m = fails("control_hz = 100\n\ncontrol_rate = 3\n", 3, "control_rate");
+    assert!(m.contains("unknown key"), "{m}");
+    fails(
+        "[process.balance]\nenabled = true\nprogram_name = \"x\"\n",
+        3,
+        "program_name",
+    );
+    fails("[process.balance]\n[process.balance.env]\nA = 1\n", 3, "A");
+    fails("[process.motion.params]\nxi = 0.1\nxy = 2\n", 3, "xy");
+    fails("[procs.balance]\n", 1, "procs");
+}
+
+#[test]
+fn wrong_types() {
+    fails("control_hz = \"fast\"\n", 1, "control_hz");
+    fails("\nmode = 1\n", 2, "mode");
+    fails("[process.a]\nenabled = \"yes\"\n", 2, "enabled");
+    fails("[process.a]\nargs = [1, 2]\n", 2, "args");
+    fails("[process.a]\nmax_restarts = -1\n", 2, "max_restarts");
+    fails("[process.a]\nbackoff_ms = 1.5\n", 2, "backoff_ms");
+    fails("process = 3\n", 1, "process");
+    fails("[process]\na = 3\n", 2, "a");
+    fails("[process.a]\nparams = 3\n", 2, "params");
+    fails("[process.motion.params]\nxi = \"half\"\n", 2, "xi");
+}
+
+#[test]
+fn bad_values() {
+    for v in ["0", "-100", "nan", "inf", "-inf"] {
+        fails(&format!("# rates\ncontrol_hz = {v}\n"), 2, "control_hz");
+        fails(&format!("\n\nphysics_hz = {v}\n"), 3, "physics_hz");
+    }
+    let m = fails("control_hz = 300\nphysics_hz = 1000\n", 2, "physics_hz");
+    assert!(m.contains("whole multiple"), "{m}");
+    fails("control_hz = 1000\nphysics_hz = 100\n", 2, "physics_hz");
+    // Only control_hz given: the default physics rate (1000 Hz) is checked against it.
+    fails("control_hz = 300\n", 1, "physics_hz");
+    fails("mode = \"fast\"\n", 1, "mode");
+    fails("instance = \"a/b\"\n", 1, "instance");
+    fails("duration = 0\n", 1, "duration");
+    fails("[process.a]\nrestart = \"sometimes\"\n", 2, "restart");
+    fails("[process.a]\nprogram = []\n", 2, "program");
+    fails("[process.\"a b\"]\n", 1, "a b");
+    fails("[process.motion.params]\n\nxi = 2.0\n", 3, "xi");
+    fails(
+        "[process.simulator.params]\nkp = 1\nphysics_hz = 10\n",
+        3,
+        "physics_hz",
+    );
+}
+
+#[test]
+fn duplicate_process_names_name_the_second_table() {
+    let m = fails(
+        "control_hz = 100\n[process.balance]\nargs = []\n\n[process.balance]\nargs = [\"x\"]\n",
+        5,
+        "balance",
+    );
+    assert!(m.contains("invalid TOML"), "{m}");
+    fails("[process.a]\nargs = []\nargs = [\"x\"]\n", 3, "args");
+}
+
+#[test]
+fn missing_files() {
+    let m = fails("\nscenario = \"no/such/scenario.toml\"\n", 2, "scenario");
+    assert!(m.contains("no such file"), "{m}");
+    let d = tmpdir("scn");
+    std::fs::write(d.join("s.toml"), "duration = 1.0\n").unwrap();
+    let c = LaunchConfig::parse("l.toml", &d, "scenario = \"s.toml\"\n").unwrap();
+    assert_eq!(c.scenario, Some(d.join("s.toml")));
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+fn settings() -> RunSettings {
+    RunSettings {
+        instance: "t1".into(),
+        control_hz: 100.0,
+        physics_hz: 1000.0,
+        mode: Mode::Lockstep,
+        scenario: None,
+        duration: Some(1.5),
+        sim_report: PathBuf::from("/tmp/r.json"),
+    }
+}
+
+#[test]
+fn missing_programs_name_the_program_key() {
+    let c =
+        parse("[process.a]\nenabled = true\nprogram = \"capstep-no-such-program-xyz\"\n").unwrap();
+    let e = plan(&c, &settings(), Path::new("/bin/true")).unwrap_err();
+    assert_eq!(
+        (e.file.as_str(), e.line, e.key.as_str()),
+        ("t/launch.toml", 3, "program"),
+        "{e}"
+    );
+    let c = parse("[process.a]\nprogram = [\"./nope/run.sh\", \"x\"]\n").unwrap();
+    let e = plan(&c, &settings(), Path::new("/bin/true")).unwrap_err();
+    assert_eq!((e.line, e.key.as_str()), (2, "program"), "{e}");
+}
+
+#[test]
+fn plan_puts_the_simulator_last_with_the_node_flags() {
+    let c = parse(
+        "[process.simulator]\nargs = [\"--hold\"]\n[process.simulator.params]\nkp = 300\n\
+         [process.sleeper]\nprogram = [\"sleep\", \"30\"]\n",
+    )
+    .unwrap();
+    let p = plan(&c, &settings(), Path::new("/x/capstep")).unwrap();
+    assert_eq!(p.len(), 2);
+    assert_eq!(p[0].name, "sleeper");
+    assert!(!p[0].is_node);
+    assert_eq!(p[0].args, ["30"]);
+    assert_eq!(
+        p[0].env.get("CAPSTEP_INSTANCE").map(String::as_str),
+        Some("t1")
+    );
+    let s = &p[1];
+    assert_eq!(s.name, SIMULATOR);
+    assert_eq!(s.program, Path::new("/x/capstep"));
+    assert_eq!(
+        s.display(),
+        "/x/capstep node simulator --instance t1 --control-hz 100 --physics-hz 1000 \
+         --params-json {\"kp\":300} --duration 1.5 --report /tmp/r.json --lockstep --hold"
+    );
+}
+
+#[test]
+fn the_built_in_launch_file_parses() {
+    // Resolved against a directory holding the scenario it names.
+    let d = tmpdir("embedded");
+    std::fs::create_dir_all(d.join("scenarios")).unwrap();
+    std::fs::write(d.join("scenarios/paper-fig5.toml"), "duration = 1.0\n").unwrap();
+    let c = LaunchConfig::parse(super::EMBEDDED_NAME, &d, super::EMBEDDED_LAUNCH).unwrap();
+    assert_eq!(c.mode, Mode::Realtime);
+    assert_eq!(c.scenario, Some(d.join("scenarios/paper-fig5.toml")));
+    let enabled: Vec<_> = c.enabled().map(|p| p.name.as_str()).collect();
+    assert_eq!(enabled, ["simulator", "estimator", "balance", "motion"]);
+    let bal = c.processes.iter().find(|p| p.name == "balance").unwrap();
+    let j = bal.params.as_ref().unwrap();
+    assert_eq!(
+        (
+            j["vx_max"].as_f64(),
+            j["vy_max"].as_f64(),
+            j["vtheta_max"].as_f64()
+        ),
+        (Some(0.3), Some(0.15), Some(0.5))
+    );
+    let _ = std::fs::remove_dir_all(&d);
+}

@@ -1,0 +1,139 @@
+//! `capstep launch`: reads a launch file, starts the process set, shows a
+//! live status line, stops everything cleanly and reports the outcome.
+//!
+//! Start order: every process except the simulator first, in file order;
+//! each with `wait_ready` (default for `capstep node`s) must print the line
+//! `ready` on stdout once its bus ports are open (within
+//! [`READY_TIMEOUT`]); then the simulator, which owns the clock, so cycle 0
+//! is published to subscribers that exist. The run ends when the simulator exits (at `duration`); a set
+//! without a simulator ends when all processes have exited, or after
+//! `duration` wall seconds.
+
+mod cleanup;
+mod config;
+mod output;
+mod params;
+mod plan;
+mod report;
+mod run;
+mod status;
+mod supervise;
+mod toml_read;
+
+#[cfg(test)]
+mod config_tests;
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::Duration;
+
+use capstep_interfaces::config::ConfigError;
+
+pub use config::LaunchConfig;
+
+/// How long a node may take to print `ready`.
+pub const READY_TIMEOUT: Duration = Duration::from_secs(20);
+
+/// The launch file built into the binary, used when no file is named and
+/// there is no `launch.toml` in the current directory.
+pub const EMBEDDED_LAUNCH: &str = include_str!("../../../launch.toml");
+/// The directory the embedded launch file's relative paths refer to: the
+/// repository the binary was built from.
+pub const EMBEDDED_DIR: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/..");
+/// How the embedded file is named in messages.
+pub const EMBEDDED_NAME: &str = "<embedded>/launch.toml";
+
+/// `capstep launch` options. Flags override the launch file.
+#[derive(Debug, Clone, clap::Args)]
+#[command(after_help = "\
+Exit status: 0 the run completed and the robot did not fall; 1 it fell; \
+2 bad input (launch file, flags), a process failed to start or died \
+unexpectedly; 130 interrupted (SIGINT/SIGTERM) before the run completed.
+
+With no arguments: ./launch.toml, or the built-in launch file, which runs \
+the paper's experiment (scenarios/paper-fig5.toml, realtime).")]
+pub struct LaunchArgs {
+    /// Launch file [default: ./launch.toml, else the built-in one].
+    pub launch_file: Option<PathBuf>,
+    /// Scenario file (velocity commands, pushes); overrides `scenario`.
+    #[arg(long, value_name = "FILE")]
+    pub scenario: Option<PathBuf>,
+    /// Run duration in sim seconds; overrides `duration`.
+    #[arg(long, value_name = "S")]
+    pub duration: Option<f64>,
+    /// Step only when the joint targets of the cycle have arrived.
+    #[arg(long, conflicts_with = "realtime")]
+    pub lockstep: bool,
+    /// Pace to the wall clock; late targets are missed deadlines.
+    #[arg(long)]
+    pub realtime: bool,
+    /// MCAP log of every topic (written by the logger process).
+    #[arg(long, value_name = "FILE.mcap")]
+    pub log: Option<PathBuf>,
+    /// Where to write the run report [default: a file in the temp directory].
+    #[arg(long, value_name = "FILE.json")]
+    pub report: Option<PathBuf>,
+    /// Bus instance (service prefix capstep/<NAME>/); overrides `instance`.
+    #[arg(long, value_name = "NAME")]
+    pub instance: Option<String>,
+}
+
+/// A bad flag value: exit 2, nothing started.
+fn bad_flag(flag: &str, message: String) -> anyhow::Error {
+    anyhow::anyhow!("--{flag}: {message}")
+}
+
+/// Reads the launch file named, or `./launch.toml`, or the embedded one.
+pub fn load(file: Option<&Path>) -> Result<LaunchConfig, ConfigError> {
+    let read = |p: &Path| {
+        std::fs::read_to_string(p).map_err(|e| ConfigError {
+            file: p.display().to_string(),
+            line: 0,
+            key: String::new(),
+            message: format!("cannot read the launch file: {e}"),
+        })
+    };
+    let dir_of = |p: &Path| {
+        p.parent()
+            .filter(|d| !d.as_os_str().is_empty())
+            .map_or_else(|| PathBuf::from("."), Path::to_path_buf)
+    };
+    match file {
+        Some(p) => LaunchConfig::parse(&p.display().to_string(), &dir_of(p), &read(p)?),
+        None if Path::new("launch.toml").is_file() => {
+            let p = Path::new("launch.toml");
+            LaunchConfig::parse("launch.toml", Path::new("."), &read(p)?)
+        }
+        None => LaunchConfig::parse(EMBEDDED_NAME, Path::new(EMBEDDED_DIR), EMBEDDED_LAUNCH),
+    }
+}
+
+/// Runs `capstep launch`.
+pub fn main(args: LaunchArgs) -> anyhow::Result<ExitCode> {
+    let cfg = load(args.launch_file.as_deref())?;
+    if let Some(d) = args.duration {
+        if !(d.is_finite() && d > 0.0) {
+            return Err(bad_flag(
+                "duration",
+                format!("expected a finite number > 0, found {d}"),
+            ));
+        }
+    }
+    if let Some(s) = &args.scenario {
+        if !s.is_file() {
+            return Err(bad_flag(
+                "scenario",
+                format!("no such file: {}", s.display()),
+            ));
+        }
+    }
+    if let Some(i) = &args.instance {
+        if !config::valid_name(i) {
+            return Err(bad_flag(
+                "instance",
+                format!("\"{i}\" is not a valid instance name (1-64 of A-Z a-z 0-9 _ -)"),
+            ));
+        }
+    }
+    run::run(cfg, args)
+}

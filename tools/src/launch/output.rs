@@ -1,0 +1,147 @@
+//! The launcher's console: every child's stdout and stderr line, prefixed
+//! with the child's name (`[balance] ...`, colored on a TTY), and the live
+//! status line on stderr (an indicatif spinner on a TTY, a plain line every
+//! few seconds otherwise), without the two garbling each other.
+
+use std::io::{BufRead, BufReader, IsTerminal, Read, Write};
+use std::sync::mpsc::Sender;
+use std::sync::{Arc, Mutex};
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+
+/// ANSI colors for the prefixes, one per process in start order.
+const COLORS: [&str; 6] = ["36", "33", "35", "32", "34", "31"];
+
+/// Shared between the reader threads and the status line.
+pub struct Console {
+    bar: Option<ProgressBar>,
+    color_out: bool,
+    color_err: bool,
+    /// Last time a plain (non-TTY) status line was printed.
+    last_plain: Mutex<Option<Instant>>,
+    /// Serialises writes so lines of two children never interleave.
+    lock: Mutex<()>,
+}
+
+/// Interval of the plain status line when stderr is not a TTY.
+pub const PLAIN_STATUS_EVERY: Duration = Duration::from_secs(3);
+
+impl Console {
+    pub fn new() -> Arc<Self> {
+        let tty = std::io::stderr().is_terminal();
+        let bar = tty.then(|| {
+            let b = ProgressBar::with_draw_target(None, ProgressDrawTarget::stderr());
+            b.set_style(
+                ProgressStyle::with_template("{spinner} {msg}")
+                    .unwrap_or_else(|_| ProgressStyle::default_spinner()),
+            );
+            b.enable_steady_tick(Duration::from_millis(200));
+            b
+        });
+        Arc::new(Self {
+            bar,
+            color_out: std::io::stdout().is_terminal(),
+            color_err: tty,
+            last_plain: Mutex::new(None),
+            lock: Mutex::new(()),
+        })
+    }
+
+    fn prefix(&self, name: &str, index: usize, color: bool) -> String {
+        if color {
+            format!("\x1b[{}m[{name}]\x1b[0m ", COLORS[index % COLORS.len()])
+        } else {
+            format!("[{name}] ")
+        }
+    }
+
+    /// Writes one line of child `name` to the launcher's stdout or stderr.
+    pub fn child_line(&self, name: &str, index: usize, to_stderr: bool, line: &str) {
+        let _g = self.lock.lock().unwrap_or_else(|e| e.into_inner());
+        let write = || {
+            if to_stderr {
+                let p = self.prefix(name, index, self.color_err);
+                let _ = writeln!(std::io::stderr().lock(), "{p}{line}");
+            } else {
+                let p = self.prefix(name, index, self.color_out);
+                let _ = writeln!(std::io::stdout().lock(), "{p}{line}");
+            }
+        };
+        match &self.bar {
+            Some(b) => b.suspend(write),
+            None => write(),
+        }
+    }
+
+    /// A message of the launcher itself, on stderr.
+    pub fn note(&self, msg: &str) {
+        let _g = self.lock.lock().unwrap_or_else(|e| e.into_inner());
+        let write = || {
+            let _ = writeln!(std::io::stderr().lock(), "capstep launch: {msg}");
+        };
+        match &self.bar {
+            Some(b) => b.suspend(write),
+            None => write(),
+        }
+    }
+
+    /// Updates the status line: redrawn in place on a TTY, otherwise printed
+    /// at most every [`PLAIN_STATUS_EVERY`].
+    pub fn status(&self, msg: String) {
+        match &self.bar {
+            Some(b) => b.set_message(msg),
+            None => {
+                let mut last = self.last_plain.lock().unwrap_or_else(|e| e.into_inner());
+                if last.is_none_or(|t| t.elapsed() >= PLAIN_STATUS_EVERY) {
+                    *last = Some(Instant::now());
+                    drop(last);
+                    self.note(&msg);
+                }
+            }
+        }
+    }
+
+    /// Removes the status line (at the end of the run).
+    pub fn finish(&self) {
+        if let Some(b) = &self.bar {
+            b.finish_and_clear();
+        }
+    }
+}
+
+/// Forwards every line of `stream` (a child's stdout or stderr) to the
+/// console until EOF. Lines exactly equal to `ready_token` on stdout are also
+/// reported on `ready` (the node readiness protocol, see `supervise`).
+pub fn spawn_reader(
+    console: Arc<Console>,
+    name: String,
+    index: usize,
+    to_stderr: bool,
+    stream: impl Read + Send + 'static,
+    ready: Option<(Sender<String>, &'static str)>,
+) -> std::io::Result<JoinHandle<()>> {
+    std::thread::Builder::new()
+        .name(format!("out-{name}"))
+        .spawn(move || {
+            let mut r = BufReader::new(stream);
+            let mut buf = Vec::new();
+            loop {
+                buf.clear();
+                match r.read_until(b'\n', &mut buf) {
+                    Ok(0) | Err(_) => break,
+                    Ok(_) => {
+                        let line = String::from_utf8_lossy(&buf);
+                        let line = line.trim_end_matches(['\n', '\r']);
+                        if let Some((tx, token)) = &ready {
+                            if line.trim() == *token {
+                                let _ = tx.send(name.clone());
+                            }
+                        }
+                        console.child_line(&name, index, to_stderr, line);
+                    }
+                }
+            }
+        })
+}

@@ -1,0 +1,177 @@
+//! From a checked launch file and the command-line overrides to the exact
+//! command line of every process. Every program is resolved (the file
+//! exists and is executable, or is found on `PATH`) before anything starts.
+//!
+//! # The node convention
+//! A process without `program` runs `capstep node <name>` (this very
+//! executable) and gets the standard flags
+//! `--instance I --control-hz C --physics-hz P --lockstep|--realtime`, plus
+//! `--params-json '<json>'` when its table has `params`; the simulator also
+//! gets `--scenario`, `--duration` and `--report`. A process with its own
+//! `program` gets only its `program` and `args`. Every process, either kind,
+//! sees the same values in its environment: `CAPSTEP_INSTANCE`,
+//! `CAPSTEP_CONTROL_HZ`, `CAPSTEP_PHYSICS_HZ`, `CAPSTEP_MODE` and, with
+//! params, `CAPSTEP_PARAMS_JSON`. Then `args` and `env` of the table follow.
+//!
+//! Readiness: a process with `wait_ready` (default: true for capstep nodes,
+//! false for custom programs) must print the line `ready` on stdout once its
+//! bus ports are open; the simulator starts only when all have.
+
+use std::collections::BTreeMap;
+use std::ffi::OsString;
+use std::path::{Path, PathBuf};
+
+use capstep_interfaces::config::ConfigError;
+
+use super::config::{LaunchConfig, Mode, ProcessSpec};
+
+/// Name of the process that owns the clock and ends the run.
+pub const SIMULATOR: &str = "simulator";
+
+/// Values of this run after command-line overrides.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunSettings {
+    pub instance: String,
+    pub control_hz: f64,
+    pub physics_hz: f64,
+    pub mode: Mode,
+    pub scenario: Option<PathBuf>,
+    pub duration: Option<f64>,
+    /// Where the simulator writes its report.
+    pub sim_report: PathBuf,
+}
+
+/// One process, ready to spawn.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Planned {
+    pub name: String,
+    pub program: PathBuf,
+    pub args: Vec<OsString>,
+    pub env: BTreeMap<String, String>,
+    /// True for `capstep node <name>` processes.
+    pub is_node: bool,
+    /// Wait for its `ready` line before starting the simulator.
+    pub wait_ready: bool,
+}
+
+impl Planned {
+    /// The command line as one string, for messages.
+    pub fn display(&self) -> String {
+        let mut s = self.program.display().to_string();
+        for a in &self.args {
+            s.push(' ');
+            s.push_str(&a.to_string_lossy());
+        }
+        s
+    }
+}
+
+/// Builds every enabled process's command line. `exe` is this executable.
+/// The simulator, when present, is placed last: it is started after the
+/// others (see `supervise`).
+pub fn plan(
+    cfg: &LaunchConfig,
+    run: &RunSettings,
+    exe: &Path,
+) -> Result<Vec<Planned>, ConfigError> {
+    let mut out = Vec::new();
+    for p in cfg.enabled() {
+        out.push(plan_one(cfg, run, exe, p)?);
+    }
+    out.sort_by_key(|p| p.name == SIMULATOR);
+    Ok(out)
+}
+
+fn plan_one(
+    cfg: &LaunchConfig,
+    run: &RunSettings,
+    exe: &Path,
+    p: &ProcessSpec,
+) -> Result<Planned, ConfigError> {
+    let mode = match run.mode {
+        Mode::Lockstep => "lockstep",
+        Mode::Realtime => "realtime",
+    };
+    let mut env = BTreeMap::new();
+    env.insert("CAPSTEP_INSTANCE".to_owned(), run.instance.clone());
+    env.insert("CAPSTEP_CONTROL_HZ".to_owned(), run.control_hz.to_string());
+    env.insert("CAPSTEP_PHYSICS_HZ".to_owned(), run.physics_hz.to_string());
+    env.insert("CAPSTEP_MODE".to_owned(), mode.to_owned());
+    let params = p.params.as_ref().map(|j| j.to_string());
+    if let Some(j) = &params {
+        env.insert("CAPSTEP_PARAMS_JSON".to_owned(), j.clone());
+    }
+    env.extend(p.env.iter().map(|(k, v)| (k.clone(), v.clone())));
+
+    let (program, mut args, is_node) = match &p.program {
+        None => (
+            exe.to_owned(),
+            vec!["node".into(), p.name.clone().into()],
+            true,
+        ),
+        Some(prog) => {
+            let resolved =
+                resolve_program(&prog.value[0], &cfg.dir).ok_or_else(|| ConfigError {
+                    file: cfg.file.clone(),
+                    line: prog.line,
+                    key: "program".into(),
+                    message: format!(
+                    "[process.{}]: program '{}' not found (not an executable file, nor on PATH)",
+                    p.name, prog.value[0]
+                ),
+                })?;
+            let args = prog.value[1..].iter().map(OsString::from).collect();
+            (resolved, args, false)
+        }
+    };
+    if is_node {
+        let mut push = |a: &str, v: String| {
+            args.push(a.into());
+            args.push(v.into());
+        };
+        push("--instance", run.instance.clone());
+        push("--control-hz", run.control_hz.to_string());
+        push("--physics-hz", run.physics_hz.to_string());
+        if let Some(j) = params {
+            push("--params-json", j);
+        }
+        if p.name == SIMULATOR {
+            if let Some(s) = &run.scenario {
+                push("--scenario", s.display().to_string());
+            }
+            if let Some(d) = run.duration {
+                push("--duration", d.to_string());
+            }
+            push("--report", run.sim_report.display().to_string());
+        }
+        args.push(run.mode.flag().into());
+    }
+    args.extend(p.args.iter().map(OsString::from));
+    Ok(Planned {
+        name: p.name.clone(),
+        program,
+        args,
+        env,
+        is_node,
+        wait_ready: p.name != SIMULATOR && p.wait_ready.unwrap_or(is_node),
+    })
+}
+
+/// A program named with a `/` is a path (relative to `dir`, the launch
+/// file's directory); a bare name is looked up on `PATH`. Returns the
+/// executable's path when it exists and is executable.
+pub fn resolve_program(name: &str, dir: &Path) -> Option<PathBuf> {
+    if name.contains('/') {
+        let p = dir.join(name);
+        return is_executable(&p).then_some(p);
+    }
+    let path = std::env::var_os("PATH")?;
+    std::env::split_paths(&path)
+        .map(|d| d.join(name))
+        .find(|p| is_executable(p))
+}
+
+fn is_executable(p: &Path) -> bool {
+    use std::os::unix::fs::PermissionsExt;
+    std::fs::metadata(p).is_ok_and(|m| m.is_file() && m.permissions().mode() & 0o111 != 0)
+}

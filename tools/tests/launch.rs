@@ -1,0 +1,274 @@
+//! `capstep launch` end to end: bad launch files start nothing and exit 2
+//! naming file:line:key; supervision of plain processes (prefixed output,
+//! stop on duration, early death, SIGTERM, SIGKILL after the grace period,
+//! grandchildren); a real run of the simulator; nothing left behind.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+const EXE: &str = env!("CARGO_BIN_EXE_capstep");
+
+/// A fresh directory for one test.
+fn dir(tag: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("capstep-launch-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// A unique instance name.
+fn instance(tag: &str) -> String {
+    format!("lt-{tag}-{}", std::process::id())
+}
+
+fn launch(d: &Path, text: &str, extra: &[&str]) -> Output {
+    let f = d.join("launch.toml");
+    std::fs::write(&f, text).unwrap();
+    Command::new(EXE)
+        .arg("launch")
+        .arg(&f)
+        .args(extra)
+        .current_dir(d)
+        .stdin(Stdio::null())
+        .output()
+        .unwrap()
+}
+
+fn text(b: &[u8]) -> String {
+    String::from_utf8_lossy(b).into_owned()
+}
+
+fn alive(pid: u32) -> bool {
+    // A zombie is dead for our purpose; a reaped process has no /proc entry.
+    std::fs::read_to_string(format!("/proc/{pid}/stat"))
+        .map(|s| {
+            !s.rsplit(')')
+                .next()
+                .unwrap_or("")
+                .trim_start()
+                .starts_with('Z')
+        })
+        .unwrap_or(false)
+}
+
+fn report(path: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
+/// A process that would leave a marker file if it ever started.
+fn marker_process(d: &Path) -> String {
+    format!(
+        "[process.marker]\nprogram = [\"sh\", \"-c\", \"touch '{}'; sleep 30\"]\n",
+        d.join("started").display()
+    )
+}
+
+#[test]
+fn bad_launch_files_exit_2_naming_file_line_key_and_start_nothing() {
+    let d = dir("bad");
+    let m = marker_process(&d);
+    let cases: Vec<(String, usize, &str)> = vec![
+        (
+            format!("{m}\n[process.b]\nprogram = \"sleep\"\nbogus = 1\n"),
+            6,
+            "bogus",
+        ),
+        (format!("control_hz = -5\n{m}"), 1, "control_hz"),
+        (
+            format!("physics_hz = 1000\ncontrol_hz = 300\n{m}"),
+            1,
+            "physics_hz",
+        ),
+        (
+            format!("{m}[process.b]\nprogram = [\"capstep-no-such-exe\"]\n"),
+            4,
+            "program",
+        ),
+        (format!("{m}\n[process.marker]\nargs = []\n"), 4, "marker"),
+        (format!("scenario = \"missing.toml\"\n{m}"), 1, "scenario"),
+        (format!("mode = 3\n{m}"), 1, "mode"),
+    ];
+    let file = d.join("launch.toml").display().to_string();
+    for (text_, line, key) in cases {
+        let out = launch(&d, &text_, &["--instance", &instance("bad")]);
+        let err = text(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{text_}\n{err}");
+        let want = format!("{file}:{line}: key '{key}': ");
+        assert!(err.contains(&want), "want {want:?} in:\n{err}");
+        assert!(
+            !d.join("started").exists(),
+            "a process started for:\n{text_}"
+        );
+    }
+    // Bad flags too.
+    let out = launch(&d, &m, &["--duration", "nan"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        text(&out.stderr).contains("--duration"),
+        "{}",
+        text(&out.stderr)
+    );
+    assert!(!d.join("started").exists());
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn plain_processes_run_prefixed_and_stop_at_the_duration() {
+    let d = dir("plain");
+    let r = d.join("r.json");
+    let t0 = Instant::now();
+    let out = launch(
+        &d,
+        "duration = 1.0\n\
+         [process.sleeper]\nprogram = [\"sleep\", \"30\"]\n\
+         [process.talker]\nprogram = [\"sh\", \"-c\", \"echo hello $CAPSTEP_INSTANCE; echo oops >&2; sleep 30 & echo grandchild $!; wait\"]\n",
+        &["--instance", &instance("plain"), "--report", r.to_str().unwrap()],
+    );
+    let wall = t0.elapsed();
+    let (so, se) = (text(&out.stdout), text(&out.stderr));
+    assert_eq!(out.status.code(), Some(0), "{so}\n{se}");
+    assert!(
+        so.contains(&format!("[talker] hello {}", instance("plain"))),
+        "{so}"
+    );
+    assert!(se.contains("[talker] oops"), "{se}");
+    assert!(
+        wall >= Duration::from_secs(1) && wall < Duration::from_secs(10),
+        "{wall:?}"
+    );
+    let rep = report(&r);
+    assert_eq!(rep["outcome"], "completed");
+    let procs = rep["processes"].as_array().unwrap();
+    assert_eq!(procs.len(), 2);
+    for p in procs {
+        assert_eq!(p["stopped_by_launcher"], true, "{p}");
+        assert_eq!(p["signal"], 15, "{p}");
+        assert!(!alive(p["pid"].as_u64().unwrap() as u32), "{p}");
+    }
+    // The talker's own child was in its process group: gone too.
+    let gc: u32 = so
+        .lines()
+        .find_map(|l| l.strip_prefix("[talker] grandchild "))
+        .and_then(|s| s.trim().parse().ok())
+        .expect("grandchild pid printed");
+    assert!(!alive(gc), "grandchild {gc} survived");
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn a_process_that_dies_early_fails_the_run_with_its_name_and_status() {
+    let d = dir("dies");
+    let r = d.join("r.json");
+    let out = launch(
+        &d,
+        "[process.keeper]\nprogram = [\"sleep\", \"30\"]\n\
+         [process.crasher]\nprogram = [\"sh\", \"-c\", \"sleep 0.3; exit 3\"]\n",
+        &[
+            "--instance",
+            &instance("dies"),
+            "--report",
+            r.to_str().unwrap(),
+        ],
+    );
+    let se = text(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{se}");
+    assert!(
+        se.contains("crasher exited unexpectedly (exit status 3)"),
+        "{se}"
+    );
+    let rep = report(&r);
+    let keeper = &rep["processes"][0];
+    assert_eq!(keeper["name"], "keeper");
+    assert_eq!(keeper["stopped_by_launcher"], true);
+    assert!(!alive(keeper["pid"].as_u64().unwrap() as u32));
+    assert_eq!(rep["processes"][1]["code"], 3);
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn sigterm_stops_everything_and_sigkill_follows_the_grace_period() {
+    let d = dir("term");
+    let r = d.join("r.json");
+    let f = d.join("launch.toml");
+    // `stubborn` ignores SIGTERM (an ignored signal stays ignored across exec).
+    std::fs::write(
+        &f,
+        "[process.polite]\nprogram = [\"sleep\", \"30\"]\n\
+         [process.stubborn]\nprogram = [\"sh\", \"-c\", \"trap '' TERM; sleep 30\"]\n",
+    )
+    .unwrap();
+    let child = Command::new(EXE)
+        .arg("launch")
+        .arg(&f)
+        .args([
+            "--instance",
+            &instance("term"),
+            "--report",
+            r.to_str().unwrap(),
+        ])
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(800));
+    let t0 = Instant::now();
+    assert!(Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status()
+        .unwrap()
+        .success());
+    let out = child.wait_with_output().unwrap();
+    let took = t0.elapsed();
+    let se = text(&out.stderr);
+    assert_eq!(out.status.code(), Some(130), "{se}");
+    assert!(
+        se.contains("stubborn did not stop within 3.0 s of SIGTERM: sending SIGKILL"),
+        "{se}"
+    );
+    assert!(
+        took >= Duration::from_millis(2900) && took < Duration::from_secs(8),
+        "{took:?}"
+    );
+    let rep = report(&r);
+    assert_eq!(rep["outcome"], "interrupted");
+    assert_eq!(rep["processes"][0]["signal"], 15);
+    assert_eq!(rep["processes"][1]["signal"], 9);
+    for p in rep["processes"].as_array().unwrap() {
+        assert!(!alive(p["pid"].as_u64().unwrap() as u32), "{p}");
+    }
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn the_simulator_starts_after_the_others_printed_ready_and_ends_the_run() {
+    let d = dir("ready");
+    let r = d.join("r.json");
+    let t0 = Instant::now();
+    // A custom program named `simulator` is started last and ends the run
+    // when it exits (it writes no report: none is read).
+    let out = launch(
+        &d,
+        "[process.simulator]\nprogram = [\"sh\", \"-c\", \"echo sim-start; sleep 0.3\"]\n\
+         [process.slow]\nwait_ready = true\nprogram = [\"sh\", \"-c\", \"sleep 0.7; echo ready; sleep 30\"]\n",
+        &["--instance", &instance("ready"), "--report", r.to_str().unwrap()],
+    );
+    let so = text(&out.stdout);
+    assert_eq!(out.status.code(), Some(0), "{so}\n{}", text(&out.stderr));
+    let ready_at = so.find("[slow] ready").expect("ready line");
+    let sim_at = so.find("[simulator] sim-start").expect("simulator line");
+    assert!(ready_at < sim_at, "{so}");
+    let wall = t0.elapsed();
+    assert!(
+        wall >= Duration::from_millis(1000) && wall < Duration::from_secs(8),
+        "{wall:?}"
+    );
+    let rep = report(&r);
+    assert_eq!(rep["processes"][0]["name"], "slow");
+    assert_eq!(rep["processes"][0]["stopped_by_launcher"], true);
+    assert_eq!(rep["processes"][1]["name"], "simulator");
+    assert_eq!(rep["processes"][1]["code"], 0);
+    assert_eq!(rep["processes"][1]["stopped_by_launcher"], false);
+    let _ = std::fs::remove_dir_all(&d);
+}
