@@ -1,1 +1,12 @@
-//! capstep-motion
+//! The motion layer, paper §VIII: step parameters → CoM and swing-foot motion
+//! → joint targets through IK. A pure core ([`MotionCore`]) and a thin process
+//! shell ([`node`]).
+
+pub mod generator;
+pub mod legs;
+pub mod node;
+pub mod params;
+pub mod swing;
+
+pub use generator::{MotionCore, MotionInput, MotionOutput};
+pub use params::MotionParams;

@@ -1,0 +1,314 @@
+//! The motion generator core, paper §VIII: each cycle, shift the pivot by the
+//! ZMP offsets, advance the LIP by Δt, blend in the measured CoM state with ξ
+//! (eq. 25), move the swing foot along its spline, and turn the CoM and foot
+//! poses into joint targets by IK.
+
+use capstep_balance::controller::{Balance, BalanceInput};
+use capstep_interfaces::messages::{
+    Header, JointTargets, Legs, MotionState, State, StepPlan, LAMBDA_LEFT_SUPPORT,
+};
+use capstep_model::lip;
+use capstep_model::robot::{Robot, Side};
+
+use crate::legs::LegTargets;
+use crate::params::MotionParams;
+use crate::swing::{Axis, SwingFoot};
+
+/// What the motion core reads in one cycle.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct MotionInput {
+    pub header: Header,
+    /// The balance layer's step parameters for this cycle, if they arrived.
+    pub plan: Option<StepPlan>,
+    /// The estimator's CoM state, if it arrived (closed loop).
+    pub measured: Option<State>,
+    /// The velocity command V in force, for the in-process balance law.
+    pub v: [f64; 3],
+    /// Normal force under each sole (left, right), N, for early contact.
+    pub foot_force: [f64; 2],
+}
+
+/// What the motion core produces in one cycle.
+#[derive(Debug, Clone, Copy)]
+pub struct MotionOutput {
+    pub targets: JointTargets,
+    pub state: MotionState,
+    /// True when a leg pose was out of reach and IK returned the nearest one.
+    pub ik_clamped: bool,
+    /// True when this cycle's step parameters came from the in-process
+    /// balance law on the motion's own state (inner loop), not the balance
+    /// process.
+    pub inner_loop: bool,
+}
+
+/// The step parameters the motion uses, from either source.
+#[derive(Debug, Clone, Copy)]
+struct Plan {
+    z: [f64; 2],
+    t: f64,
+    f: [f64; 2],
+    f_theta: f64,
+}
+
+/// The support leg of a support sign λ.
+pub fn support_side(lambda: i8) -> Side {
+    if lambda == LAMBDA_LEFT_SUPPORT {
+        Side::Left
+    } else {
+        Side::Right
+    }
+}
+
+/// The motion generator. Pure: no I/O, no clocks.
+#[derive(Debug, Clone)]
+pub struct MotionCore {
+    params: MotionParams,
+    dt: f64,
+    legs: LegTargets,
+    /// The balance law for the inner loop (paper Fig. 3).
+    balance: Balance,
+    lambda: i8,
+    /// Motion pendulum state (cx, ċx, cy, ċy) in S.
+    c: [f64; 4],
+    /// ZMP offset (zx, zy) applied to the pivot.
+    z: [f64; 2],
+    swing: SwingFoot,
+    /// Footstep the swing foot is heading to, in S: x, y (m), yaw (rad).
+    goal: [f64; 3],
+    t_since: f64,
+    t_rem: f64,
+    steps: u32,
+    /// Support foot pose in W by odometry: x, y, yaw.
+    support_pose: [f64; 3],
+    q_last: Option<Legs>,
+    generation: u64,
+}
+
+impl MotionCore {
+    /// Starts standing on the left foot in the robot's standing pose, with the
+    /// CoM reference point at rest where that pose puts it.
+    pub fn new(params: MotionParams, balance: Balance, dt: f64, robot: Robot) -> Self {
+        let legs = LegTargets::new(robot, params);
+        let (c, swing_pose) = legs.standing_state(Side::Left);
+        Self {
+            params,
+            dt,
+            legs,
+            balance,
+            lambda: LAMBDA_LEFT_SUPPORT,
+            c,
+            z: [0.0; 2],
+            swing: SwingFoot::at_rest(swing_pose),
+            goal: [swing_pose[0], swing_pose[1], swing_pose[3]],
+            t_since: 0.0,
+            t_rem: params.fallback_step_time,
+            steps: 0,
+            support_pose: [0.0; 3],
+            q_last: None,
+            generation: 0,
+        }
+    }
+
+    /// Takes over from a published [`MotionState`] (hot-swap, restart).
+    pub fn from_state(
+        params: MotionParams,
+        balance: Balance,
+        dt: f64,
+        robot: Robot,
+        s: &MotionState,
+    ) -> Self {
+        let mut core = Self::new(params, balance, dt, robot);
+        let [x, y, z, yaw] = s.swing;
+        let [vx, vy, vz, vyaw] = s.swing_vel;
+        let ax = |p, v| Axis { p, v };
+        core.lambda = s.lambda;
+        core.c = s.c;
+        core.z = s.z;
+        core.swing = SwingFoot {
+            x: ax(x, vx),
+            y: ax(y, vy),
+            z: ax(z, vz),
+            yaw: ax(yaw, vyaw),
+        };
+        core.goal = [x, y, yaw];
+        core.t_since = s.phase;
+        core.t_rem = s.t_remaining;
+        core.steps = s.steps;
+        core.support_pose = s.support_pose;
+        core.q_last = Some(s.q);
+        core.generation = s.generation + 1;
+        core
+    }
+
+    pub fn params(&self) -> &MotionParams {
+        &self.params
+    }
+
+    /// The support sign λ of the motion's own support leg.
+    pub fn lambda(&self) -> i8 {
+        self.lambda
+    }
+
+    /// One control cycle.
+    pub fn step(&mut self, input: &MotionInput) -> MotionOutput {
+        let dt = self.dt;
+        let c_const = self.balance.params().c;
+        // The balance process's plan counts only if made for our support leg;
+        // otherwise (inner loop, balance missing) run the law on our own state.
+        let external = input.plan.filter(|p| {
+            !self.params.open_loop && p.valid && p.lambda == self.lambda && plan_is_finite(p)
+        });
+        let plan = match external {
+            Some(p) => Plan {
+                z: p.z,
+                t: p.t_step,
+                f: p.f,
+                f_theta: p.f_theta,
+            },
+            None => {
+                let out = self.balance.step(BalanceInput {
+                    c: self.c,
+                    lambda: self.lambda,
+                    v: input.v,
+                    elapsed: Some(self.t_since),
+                });
+                Plan {
+                    z: out.z,
+                    t: out.t_used,
+                    f: out.f,
+                    f_theta: out.f_theta,
+                }
+            }
+        };
+        self.z = plan.z;
+        self.t_rem = plan.t.max(0.0);
+        // F is relative to the CoM at T, eqs. (21), (24).
+        let [zx, zy] = plan.z;
+        let cx = lip::propagate(c_const, self.c[0] - zx, self.c[1], self.t_rem).0 + zx;
+        let cy = lip::propagate(c_const, self.c[2] - zy, self.c[3], self.t_rem).0 + zy;
+        self.goal = [cx + plan.f[0], cy + plan.f[1], plan.f_theta];
+        // Support exchange within this cycle: at T (paper §VIII: "if the step
+        // time T is near zero"), or now on early ground contact.
+        let swing_side = support_side(self.lambda).other();
+        let min_phase = self.params.min_contact_phase;
+        let early_contact = self.t_since >= min_phase
+            && input.foot_force[swing_side.index()] > self.params.contact_force;
+        let due = self.t_rem < dt && self.t_since + self.t_rem >= min_phase;
+        if due || early_contact {
+            let t1 = if due { self.t_rem } else { 0.0 };
+            self.advance_pendulum(t1);
+            if due {
+                self.swing = SwingFoot::at_rest([self.goal[0], self.goal[1], 0.0, self.goal[2]]);
+            }
+            self.exchange_support();
+            self.advance_pendulum(dt - t1);
+            self.t_since = dt - t1;
+            self.t_rem = (self.t_rem - self.t_since).max(0.0);
+        } else {
+            self.advance_pendulum(dt);
+            self.swing.step(
+                self.goal,
+                self.t_since,
+                self.t_rem,
+                dt,
+                self.params.step_height,
+            );
+            self.t_since += dt;
+            self.t_rem = (self.t_rem - dt).max(0.0);
+            // Blend in the measured state, eq. (25).
+            let closed_loop = !self.params.open_loop;
+            if let Some(m) = input.measured.filter(|m| {
+                closed_loop
+                    && m.valid
+                    && m.lambda == self.lambda
+                    && m.c.iter().all(|v| v.is_finite())
+            }) {
+                let xi = self.params.xi;
+                for i in 0..4 {
+                    self.c[i] = (1.0 - xi) * self.c[i] + xi * m.c[i];
+                }
+            }
+        }
+        let (q, ik_clamped) =
+            self.legs
+                .joint_targets(self.lambda, &self.c, &self.swing, self.q_last.as_ref());
+        let qd = match self.q_last {
+            Some(last) => {
+                let (a, b) = (q.to_array(), last.to_array());
+                Legs::from_array(std::array::from_fn(|i| (a[i] - b[i]) / dt))
+            }
+            None => Legs::default(),
+        };
+        self.q_last = Some(q);
+        MotionOutput {
+            targets: JointTargets {
+                header: input.header,
+                q,
+                qd,
+                generation: self.generation,
+            },
+            state: self.state(input.header),
+            ik_clamped,
+            inner_loop: external.is_none(),
+        }
+    }
+
+    /// The published state of the core.
+    pub fn state(&self, header: Header) -> MotionState {
+        MotionState {
+            header,
+            lambda: self.lambda,
+            c: self.c,
+            z: self.z,
+            swing: self.swing.pose(),
+            swing_vel: self.swing.velocity(),
+            phase: self.t_since,
+            t_remaining: self.t_rem,
+            steps: self.steps,
+            support_pose: self.support_pose,
+            q: self.q_last.unwrap_or_default(),
+            open_loop: self.params.open_loop,
+            generation: self.generation,
+        }
+    }
+
+    /// Advances the motion pendulum by `t` about the pivot shifted by z.
+    fn advance_pendulum(&mut self, t: f64) {
+        let c_const = self.balance.params().c;
+        for (axis, z) in [(0, self.z[0]), (2, self.z[1])] {
+            let (x, xd) = lip::propagate(c_const, self.c[axis] - z, self.c[axis + 1], t);
+            self.c[axis] = x + z;
+            self.c[axis + 1] = xd;
+        }
+    }
+
+    /// The swing foot becomes the support foot: re-express the pendulum and
+    /// the old support foot in the new support frame, flip λ.
+    fn exchange_support(&mut self) {
+        let [fx, fy, _, fyaw] = self.swing.pose();
+        let (s, co) = fyaw.sin_cos();
+        // p_new = R(-yaw) (p_old - f)
+        let rot = |x: f64, y: f64| (co * x + s * y, -s * x + co * y);
+        let (cx, cy) = rot(self.c[0] - fx, self.c[2] - fy);
+        let (vx, vy) = rot(self.c[1], self.c[3]);
+        self.c = [cx, vx, cy, vy];
+        let (ox, oy) = rot(-fx, -fy);
+        self.swing = SwingFoot::at_rest([ox, oy, 0.0, -fyaw]);
+        self.goal = [ox, oy, -fyaw];
+        self.z = [0.0; 2];
+        // Odometry of the support foot in W.
+        let [wx, wy, wyaw] = self.support_pose;
+        let (ws, wc) = wyaw.sin_cos();
+        self.support_pose = [wx + wc * fx - ws * fy, wy + ws * fx + wc * fy, wyaw + fyaw];
+        self.lambda = -self.lambda;
+        self.t_since = 0.0;
+        self.t_rem = self.params.fallback_step_time;
+        self.steps += 1;
+    }
+}
+
+fn plan_is_finite(p: &StepPlan) -> bool {
+    p.z.iter().chain(p.f.iter()).all(|v| v.is_finite())
+        && p.t_step.is_finite()
+        && p.f_theta.is_finite()
+}

@@ -1,0 +1,145 @@
+//! `capstep node motion`: the process shell around [`MotionCore`]. Each cycle
+//! it waits for Sensors[k] (which starts cycle k), takes Command[k], State[k]
+//! and StepPlan[k], steps the core, and publishes JointTargets[k] and
+//! MotionState[k]. A StepPlan that misses its deadline (balance missing or
+//! late) is replaced by the in-process balance law: the paper's inner loop.
+
+use std::time::{Duration, Instant};
+
+use anyhow::{bail, Context};
+use capstep_balance::controller::Balance;
+use capstep_balance::params::Params as BalanceParams;
+use capstep_interfaces::bus::{Bus, InstanceName, Wake, DEFAULT_INSTANCE};
+use capstep_interfaces::messages::{Command, JointTargets, MotionState, Sensors, State, StepPlan};
+use capstep_model::robot::Robot;
+
+use crate::{MotionCore, MotionInput, MotionParams};
+
+/// Command line of `capstep node motion`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct Args {
+    /// Bus instance (service-name prefix).
+    #[arg(long, default_value = DEFAULT_INSTANCE)]
+    pub instance: String,
+    /// Control rate, Hz.
+    #[arg(long, default_value_t = 100.0)]
+    pub control_hz: f64,
+    /// Motion parameters as JSON (the launch file's `[process.motion.params]`).
+    #[arg(long)]
+    pub params_json: Option<String>,
+    /// Balance parameters as JSON, for the in-process inner loop.
+    #[arg(long)]
+    pub balance_params_json: Option<String>,
+    /// Initialize from the last published MotionState and take over (hot-swap,
+    /// restart) instead of starting from the standing pose.
+    #[arg(long)]
+    pub takeover: bool,
+    /// How long to wait for StepPlan[k] before running the inner loop for
+    /// cycle k, as a fraction of the control period.
+    #[arg(long, default_value_t = 0.5)]
+    pub plan_deadline: f64,
+}
+
+fn parse<T: serde::de::DeserializeOwned + Default>(
+    json: &Option<String>,
+    what: &str,
+) -> anyhow::Result<T> {
+    match json {
+        Some(j) => serde_json::from_str(j).with_context(|| format!("{what}: bad JSON")),
+        None => Ok(T::default()),
+    }
+}
+
+/// Runs the motion process until stopped (SIGINT/SIGTERM).
+pub fn run(args: Args) -> anyhow::Result<()> {
+    if !(args.control_hz.is_finite() && args.control_hz > 0.0) {
+        bail!(
+            "--control-hz must be a finite number > 0, got {}",
+            args.control_hz
+        );
+    }
+    if !(args.plan_deadline.is_finite() && args.plan_deadline >= 0.0) {
+        bail!("--plan-deadline must be a finite number >= 0");
+    }
+    let params: MotionParams = parse(&args.params_json, "--params-json")?;
+    params
+        .validate()
+        .map_err(|e| anyhow::anyhow!("motion params: {e}"))?;
+    let balance = Balance::new(parse::<BalanceParams>(
+        &args.balance_params_json,
+        "--balance-params-json",
+    )?)
+    .map_err(|e| anyhow::anyhow!("balance params: {e}"))?;
+    let dt = 1.0 / args.control_hz;
+    let instance = InstanceName::new(&args.instance)?;
+    let bus = Bus::open(&instance, "motion")?;
+    let sensors = bus.subscriber::<Sensors>()?;
+    let command = bus.subscriber::<Command>()?;
+    let state = bus.subscriber::<State>()?;
+    let plan = bus.subscriber::<StepPlan>()?;
+    let targets_pub = bus.publisher::<JointTargets>()?;
+    let state_pub = bus.publisher::<MotionState>()?;
+    let robot = Robot::builtin();
+
+    let mut core = if args.takeover {
+        let last = bus.subscriber::<MotionState>()?;
+        let ws = bus.waitset()?;
+        let waiter = ws.waiter(&[&last])?;
+        let s = waiter
+            .recv(&last, Duration::from_secs(2))?
+            .context("--takeover: no MotionState published within 2 s")?;
+        let s = last.latest()?.unwrap_or(s);
+        tracing::info!(k = s.header.k, generation = s.generation + 1, "taking over");
+        MotionCore::from_state(params, balance, dt, robot, &s)
+    } else {
+        MotionCore::new(params, balance, dt, robot)
+    };
+
+    let ws = bus.waitset()?;
+    let waiter = ws.waiter(&[&sensors, &plan])?;
+    let plan_wait = Duration::from_secs_f64(dt * args.plan_deadline);
+    let mut v = [0.0; 3];
+    let mut inner_cycles = 0u64;
+    tracing::info!(instance = %instance.as_str(), open_loop = params.open_loop, "motion ready");
+    while !bus.should_stop() {
+        let Some(s) = waiter.recv(&sensors, Duration::from_secs(1))? else {
+            continue;
+        };
+        let k = s.header.k;
+        if let Some(c) = command.take_cycle(k).ok().flatten() {
+            v = c.v;
+        }
+        let measured = state.take_cycle(k).ok().flatten();
+        let step_plan = if params.open_loop {
+            None
+        } else {
+            let mut got = None;
+            let wake = waiter.wait_until(Instant::now() + plan_wait, || {
+                got = plan
+                    .take_cycle(k)
+                    .or_else(|_| Ok::<_, capstep_interfaces::bus::BusError>(None))?;
+                Ok(got.is_some())
+            })?;
+            if wake == Wake::Stop {
+                break;
+            }
+            got
+        };
+        let out = core.step(&MotionInput {
+            header: s.header,
+            plan: step_plan,
+            measured,
+            v,
+            foot_force: s.foot_force,
+        });
+        if out.inner_loop && !params.open_loop {
+            inner_cycles += 1;
+            if inner_cycles.is_power_of_two() {
+                tracing::warn!(k, inner_cycles, "no StepPlan in time: inner loop");
+            }
+        }
+        targets_pub.publish(&out.targets)?;
+        state_pub.publish(&out.state)?;
+    }
+    Ok(())
+}

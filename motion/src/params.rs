@@ -1,0 +1,81 @@
+//! Motion-layer parameters (launch file table `[process.motion.params]`).
+
+use serde::{Deserialize, Serialize};
+
+/// Parameters of the motion generator, paper §VIII.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MotionParams {
+    /// Height of the CoM reference point (between the hips) above the sole, m.
+    pub com_height: f64,
+    /// Blend of the measured CoM state into the motion pendulum, eq. (25):
+    /// 0 = open loop (the paper's inner loop), 1 = follow the measurement.
+    pub xi: f64,
+    /// Run the paper's inner loop: the motion feeds its own pendulum state to
+    /// the balance law (run in-process) and ignores the estimator and the
+    /// balance process.
+    pub open_loop: bool,
+    /// Swing-foot apex height above the ground, m.
+    pub step_height: f64,
+    /// A swing foot loaded with more than this is early ground contact, N.
+    pub contact_force: f64,
+    /// Early contact counts only after this time since the exchange, s.
+    pub min_contact_phase: f64,
+    /// Forward lean of the trunk, rad (positive pitches the trunk forward).
+    pub trunk_pitch: f64,
+    /// Step time assumed until the balance layer's first plan for a new
+    /// support leg arrives, s.
+    pub fallback_step_time: f64,
+}
+
+impl Default for MotionParams {
+    fn default() -> Self {
+        Self {
+            com_height: 0.585,
+            xi: 0.0,
+            open_loop: true,
+            step_height: 0.035,
+            contact_force: 40.0,
+            min_contact_phase: 0.15,
+            trunk_pitch: 0.0,
+            fallback_step_time: 0.5,
+        }
+    }
+}
+
+impl MotionParams {
+    /// Every value finite and in range; the message names the key.
+    pub fn validate(&self) -> Result<(), String> {
+        let positive = [
+            ("com_height", self.com_height),
+            ("contact_force", self.contact_force),
+            ("fallback_step_time", self.fallback_step_time),
+        ];
+        for (key, v) in positive {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(format!("key '{key}': must be a finite number > 0, got {v}"));
+            }
+        }
+        let non_negative = [
+            ("step_height", self.step_height),
+            ("min_contact_phase", self.min_contact_phase),
+        ];
+        for (key, v) in non_negative {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(format!(
+                    "key '{key}': must be a finite number >= 0, got {v}"
+                ));
+            }
+        }
+        if !(0.0..=1.0).contains(&self.xi) {
+            return Err(format!("key 'xi': must be within [0, 1], got {}", self.xi));
+        }
+        if !(self.trunk_pitch.is_finite() && self.trunk_pitch.abs() < 0.5) {
+            return Err(format!(
+                "key 'trunk_pitch': must be within (-0.5, 0.5) rad, got {}",
+                self.trunk_pitch
+            ));
+        }
+        Ok(())
+    }
+}
