@@ -12,6 +12,8 @@
 pub mod controller;
 pub mod eval;
 pub mod lateral;
+pub mod layer;
+pub mod node;
 pub mod nominal;
 pub mod params;
 pub mod pendulum_world;

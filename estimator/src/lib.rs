@@ -13,6 +13,7 @@
 //! attitude are required; the foot forces may speed up contact detection.
 
 mod estimator;
+pub mod node;
 mod params;
 mod support;
 mod velocity;

@@ -1,0 +1,134 @@
+//! The balance layer as the pipeline runs it: [`Balance`] fed by the
+//! estimator's `State[k]` and the `Command[k]` in force, producing
+//! `StepPlan[k]`. Pure, so the process shell, replay verification and tests
+//! all run the same code.
+
+use capstep_interfaces::messages::{Command, State, StepPlan};
+
+use crate::controller::{Balance, BalanceInput, BalanceOutput};
+
+/// One balance layer: the controller plus what it tracks across cycles.
+#[derive(Debug, Clone)]
+pub struct BalanceLayer {
+    balance: Balance,
+    /// V in force: the last command seen.
+    v: [f64; 3],
+    /// Sim time of the last observed support exchange, s.
+    last_exchange: Option<f64>,
+    last_steps: Option<u32>,
+}
+
+impl BalanceLayer {
+    pub fn new(balance: Balance) -> Self {
+        Self {
+            balance,
+            v: [0.0; 3],
+            last_exchange: None,
+            last_steps: None,
+        }
+    }
+
+    /// One cycle: `command` is `Command[k]` when it arrived (V is latched).
+    pub fn step(&mut self, state: &State, command: Option<&Command>) -> StepPlan {
+        if let Some(c) = command {
+            self.v = c.v;
+        }
+        let t = state.header.t;
+        if state.support_exchange || self.last_steps.is_some_and(|n| n != state.steps) {
+            self.last_exchange = Some(t);
+        }
+        self.last_steps = Some(state.steps);
+        let input = BalanceInput {
+            c: state.c,
+            lambda: state.lambda,
+            v: self.v,
+            elapsed: self.last_exchange.map(|t0| (t - t0).max(0.0)),
+        };
+        let mut out = self.balance.step(input);
+        // A held (invalid) state gives a held plan.
+        out.valid &= state.valid;
+        step_plan(state, &out)
+    }
+}
+
+/// The bus message of a plan.
+pub fn step_plan(state: &State, out: &BalanceOutput) -> StepPlan {
+    StepPlan {
+        header: state.header,
+        lambda: out.lambda,
+        v: out.v,
+        s: out.s,
+        z: out.z,
+        t_step: out.t_used,
+        t_valid: out.t.is_some(),
+        f: out.f,
+        f_theta: out.f_theta,
+        tau: out.tau,
+        valid: out.valid,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::params::Params;
+    use capstep_interfaces::messages::Header;
+
+    fn state(t: f64, steps: u32, exchange: bool) -> State {
+        State {
+            header: Header {
+                k: (t * 100.0) as u64,
+                t,
+                stamp_ns: 7,
+            },
+            c: [0.0, 0.0, -0.07, 0.2],
+            lambda: -1,
+            support_exchange: exchange,
+            valid: true,
+            steps,
+            ..State::default()
+        }
+    }
+
+    #[test]
+    fn plan_matches_the_controller_and_carries_the_header() {
+        let mut layer = BalanceLayer::new(Balance::new(Params::default()).unwrap());
+        let cmd = Command {
+            v: [0.1, 0.0, 0.0],
+            ..Command::default()
+        };
+        let s = state(1.0, 3, false);
+        let plan = layer.step(&s, Some(&cmd));
+        let mut reference = Balance::new(Params::default()).unwrap();
+        let out = reference.step(BalanceInput {
+            c: s.c,
+            lambda: -1,
+            v: cmd.v,
+            elapsed: None,
+        });
+        assert_eq!(plan, step_plan(&s, &out));
+        assert_eq!(plan.header, s.header);
+        // V is latched when Command[k] is missing.
+        let plan2 = layer.step(&state(1.01, 3, false), None);
+        assert_eq!(plan2.v, out.v);
+    }
+
+    #[test]
+    fn minimum_step_time_counts_from_the_observed_exchange() {
+        let p = Params::default();
+        let mut layer = BalanceLayer::new(Balance::new(p).unwrap());
+        layer.step(&state(1.0, 3, false), None);
+        // Exchange seen at t = 1.02: 0.01 s later T >= t_min - 0.01.
+        layer.step(&state(1.02, 4, true), None);
+        let plan = layer.step(&state(1.03, 4, false), None);
+        assert!(plan.t_step >= p.t_min - 0.01 - 1e-9, "T {}", plan.t_step);
+    }
+
+    #[test]
+    fn an_invalid_state_holds_an_invalid_plan() {
+        let mut layer = BalanceLayer::new(Balance::new(Params::default()).unwrap());
+        let mut s = state(1.0, 0, false);
+        s.valid = false;
+        assert!(!layer.step(&s, None).valid);
+    }
+}

@@ -1,0 +1,57 @@
+//! `capstep node estimator`: the process shell around [`Estimator`]. Each
+//! cycle it waits for Sensors[k] and publishes State[k].
+
+use std::time::Duration;
+
+use anyhow::{anyhow, Context};
+use capstep_interfaces::bus::{Bus, InstanceName, DEFAULT_INSTANCE};
+use capstep_interfaces::messages::{Sensors, State};
+use capstep_model::robot::Robot;
+
+use crate::{Estimator, Params};
+
+/// Command line of `capstep node estimator`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct Args {
+    /// Bus instance (service-name prefix).
+    #[arg(long, default_value = DEFAULT_INSTANCE)]
+    pub instance: String,
+    /// Estimator parameters as JSON (the launch file's `[process.estimator.params]`).
+    #[arg(long)]
+    pub params_json: Option<String>,
+}
+
+/// Runs the estimator process until stopped (SIGINT/SIGTERM).
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let params: Params = match &args.params_json {
+        Some(j) => serde_json::from_str(j).context("--params-json")?,
+        None => Params::default(),
+    };
+    let mut estimator =
+        Estimator::new(Robot::builtin(), params).map_err(|e| anyhow!("estimator params: {e}"))?;
+    let bus = Bus::open(&InstanceName::new(&args.instance)?, "estimator")?;
+    let sensors = bus.subscriber::<Sensors>()?;
+    let state = bus.publisher::<State>()?;
+    let ws = bus.waitset()?;
+    let waiter = ws.waiter(&[&sensors])?;
+    tracing::info!(instance = %args.instance, "estimator ready");
+    let mut held = 0u64;
+    while !bus.should_stop() {
+        let Some(s) = waiter.recv(&sensors, Duration::from_secs(1))? else {
+            continue;
+        };
+        let out = estimator.step(&s);
+        if !out.valid {
+            held += 1;
+            if held.is_power_of_two() {
+                tracing::warn!(
+                    k = s.header.k,
+                    held,
+                    "invalid sensors: holding the last state"
+                );
+            }
+        }
+        state.publish(&out)?;
+    }
+    Ok(())
+}
