@@ -7,7 +7,7 @@ use capstep_model::lip;
 
 use crate::lateral::{self, Mirrored};
 use crate::nominal::{nominal, Nominal};
-use crate::params::{ParamError, Params};
+use crate::params::{Law, ParamError, Params};
 use crate::{sagittal, turn};
 
 /// What the balance controller sees in one cycle.
@@ -72,18 +72,28 @@ impl BalanceOutput {
     }
 }
 
-/// The balance controller: parameters and the last valid plan.
+/// The balance controller: parameters, the last valid plan, and the
+/// duration of the previous step (for the turning rate, see `turn.rs`).
 #[derive(Debug, Clone)]
 pub struct Balance {
     params: Params,
     last: Option<BalanceOutput>,
+    /// Predicted end (elapsed + T) of the step of the last valid input, s.
+    last_end: Option<f64>,
+    /// Duration of the previous step, s, once a support exchange was seen.
+    prev_duration: Option<f64>,
 }
 
 impl Balance {
     /// A controller with validated parameters.
     pub fn new(params: Params) -> Result<Self, ParamError> {
         params.validate()?;
-        Ok(Self { params, last: None })
+        Ok(Self {
+            params,
+            last: None,
+            last_end: None,
+            prev_duration: None,
+        })
     }
 
     pub fn params(&self) -> &Params {
@@ -94,9 +104,15 @@ impl Balance {
     /// (non-finite numbers, λ ∉ {−1, 1}, negative elapsed time) holds the last
     /// valid plan with `valid = false`.
     pub fn step(&mut self, input: BalanceInput) -> BalanceOutput {
-        match cycle(&self.params, &input) {
+        if let Some(last) = &self.last {
+            if last.lambda != input.lambda {
+                self.prev_duration = self.last_end;
+            }
+        }
+        match cycle_with(&self.params, &input, self.prev_duration) {
             Some(out) => {
                 self.last = Some(out);
+                self.last_end = input.elapsed.map(|e| e + out.t_used);
                 out
             }
             None => {
@@ -142,6 +158,15 @@ pub fn bound_velocity(p: &Params, v: [f64; 3]) -> [f64; 3] {
 /// One cycle of the control law, pure. `None` for invalid input or if a
 /// number overflowed.
 pub fn cycle(p: &Params, input: &BalanceInput) -> Option<BalanceOutput> {
+    cycle_with(p, input, None)
+}
+
+/// [`cycle`], given the duration of the previous step (s), when known.
+pub fn cycle_with(
+    p: &Params,
+    input: &BalanceInput,
+    prev_duration: Option<f64>,
+) -> Option<BalanceOutput> {
     let finite = input.c.iter().chain(&input.v).all(|x| x.is_finite());
     let elapsed_ok = input.elapsed.is_none_or(|e| e.is_finite() && e >= 0.0);
     if !finite || !elapsed_ok || !(input.lambda == 1 || input.lambda == -1) {
@@ -160,12 +185,26 @@ pub fn cycle(p: &Params, input: &BalanceInput) -> Option<BalanceOutput> {
         s: l * s[2],
         sd: l * s[3],
     };
-    let lat = lateral::plan(p, &m);
+    // capstep: the step must come before the sagittal capture step leaves
+    // the reach.
+    let t_reach = match p.law {
+        Law::Capstep => sagittal::reach_time(p, cx, cxd, s, n.t_step),
+        Law::Paper => None,
+    };
+    let lat = lateral::plan(p, &m, t_reach.map_or(p.t_max, |t| t.min(p.t_max)));
     let zy = l * lat.z;
 
     // Step time used: T, a fallback, and the minimum step time.
     let fallback = if m.y >= m.s { 0.0 } else { n.t_step - input.elapsed.unwrap_or(0.0) };
     let mut t_used = lat.t.unwrap_or(fallback).max(0.0);
+    if let Some(tr) = t_reach {
+        // capstep: step early, when the CoM then moves away from the
+        // support foot (the lateral step (21) holds for any such state).
+        let (_, yd) = lip::propagate(p.c, m.y - lat.z, m.yd, tr);
+        if tr < t_used && yd > 0.0 {
+            t_used = tr;
+        }
+    }
     if let Some(e) = input.elapsed {
         t_used = t_used.max(p.t_min - e);
     }
@@ -181,6 +220,11 @@ pub fn cycle(p: &Params, input: &BalanceInput) -> Option<BalanceOutput> {
     let (_, xt_dot) = lip::propagate(p.c, cx - zx, cxd, t_used);
     let fx = sagittal::step(p, xt_dot, s, n.tau, n.t_step).clamp(p.step_x[0], p.step_x[1]);
 
+    // The two steps the next footstep's heading change spans.
+    let pair = match (prev_duration, input.elapsed) {
+        (Some(prev), Some(e)) if prev.is_finite() => prev + e + t_used,
+        _ => 2.0 * n.t_step,
+    };
     let out = BalanceOutput {
         lambda: input.lambda,
         v,
@@ -189,7 +233,7 @@ pub fn cycle(p: &Params, input: &BalanceInput) -> Option<BalanceOutput> {
         t: lat.t,
         t_used,
         f: [fx, fy],
-        f_theta: turn::footstep_heading(p, l, v[2], n.t_step),
+        f_theta: turn::footstep_heading(p, l, v[2], pair),
         tau: n.tau,
         t_step: n.t_step,
         valid: true,

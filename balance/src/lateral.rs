@@ -80,7 +80,7 @@ pub fn paper(p: &Params, m: &Mirrored) -> LateralPlan {
 ///    to slow the CoM until the (immediate) step.
 ///
 /// The exchange-speed error that remains is absorbed by the step (21).
-pub fn capstep(p: &Params, m: &Mirrored) -> LateralPlan {
+pub fn capstep(p: &Params, m: &Mirrored, t_max: f64) -> LateralPlan {
     let [zl, zh] = p.zmp_y;
     let c = p.c;
     let z = if m.y > m.s && m.yd >= 0.0 {
@@ -98,7 +98,7 @@ pub fn capstep(p: &Params, m: &Mirrored) -> LateralPlan {
         };
         let cp = lip::capture_point(c, m.y, m.yd);
         let q = lip::c2(c, m.y, m.yd);
-        let e = (c * p.t_max).min(700.0).exp();
+        let e = (c * t_max.max(1e-3)).min(700.0).exp();
         let z_tmax = (cp * e + q / e - 2.0 * m.s) / (e + 1.0 / e - 2.0);
         let z_feasible = zh.min(cp - p.cp_margin).min(z_tmax);
         if z_feasible >= zl && z_reg.is_finite() {
@@ -113,11 +113,12 @@ pub fn capstep(p: &Params, m: &Mirrored) -> LateralPlan {
     }
 }
 
-/// The lateral plan of the configured law.
-pub fn plan(p: &Params, m: &Mirrored) -> LateralPlan {
+/// The lateral plan of the configured law; `t_max` is capstep's longest
+/// acceptable step time (see [`capstep`]).
+pub fn plan(p: &Params, m: &Mirrored, t_max: f64) -> LateralPlan {
     match p.law {
         Law::Paper => paper(p, m),
-        Law::Capstep => capstep(p, m),
+        Law::Capstep => capstep(p, m, t_max),
     }
 }
 
@@ -155,7 +156,7 @@ mod tests {
                 law,
                 ..Params::default()
             };
-            let lp = plan(&p, &nominal_start(&p));
+            let lp = plan(&p, &nominal_start(&p), p.t_max);
             assert!(lp.z.abs() < 1e-12);
             let t_nom = 2.0 * (p.delta / p.alpha).acosh() / p.c;
             assert!((lp.t.unwrap() - t_nom).abs() < 1e-9);
@@ -170,7 +171,7 @@ mod tests {
         m.y = 0.075;
         m.yd -= 0.15;
         assert!(paper(&p, &m).t.is_none(), "literal (16) loses the exchange");
-        let lp = capstep(&p, &m);
+        let lp = capstep(&p, &m, p.t_max);
         assert!(lp.t.is_some_and(|t| t <= p.t_max + 1e-9), "{lp:?}");
         assert!(lp.z >= p.zmp_y[0] && lp.z <= p.zmp_y[1]);
     }
@@ -181,7 +182,7 @@ mod tests {
         let mut m = nominal_start(&p);
         m.y = 0.05;
         m.yd = -1.0;
-        let lp = capstep(&p, &m);
+        let lp = capstep(&p, &m, p.t_max);
         assert_eq!((lp.z, lp.t), (p.zmp_y[0], None));
     }
 }

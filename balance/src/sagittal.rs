@@ -45,6 +45,22 @@ pub fn step(p: &Params, xd_t: f64, s: [f64; 4], tau: f64, t_step: f64) -> f64 {
     }
 }
 
+/// capstep: the latest step time at which the capture step still fits the
+/// reach `step_x`, with the ZMP on the braking foot edge (the best case), s;
+/// `None` when the reach is never exceeded. The capture step at T is
+/// `ċ_x(T)/C − (s_x + ṡ_x/C) e^{−C T_step}`, so its limit is a velocity and
+/// the time follows from eq. (5).
+pub fn reach_time(p: &Params, cx: f64, cx_dot: f64, s: [f64; 4], t_step: f64) -> Option<f64> {
+    let k = lip::capture_point(p.c, s[0], s[1]) * (-p.c * t_step).exp();
+    let cp = lip::capture_point(p.c, cx, cx_dot);
+    let (pivot, limit) = if cp >= k {
+        (p.zmp_x[1], p.step_x[1])
+    } else {
+        (p.zmp_x[0], p.step_x[0])
+    };
+    lip::time_to_velocity(p.c, cx - pivot, cx_dot, p.c * (limit + k))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -74,5 +90,19 @@ mod tests {
             let f = step(&p, n.s[1], n.s, n.tau, n.t_step);
             assert!((f - n.s[0]).abs() < 1e-12, "{law:?}: {f} vs {}", n.s[0]);
         }
+    }
+
+    #[test]
+    fn reach_time_is_when_the_capture_step_hits_the_reach() {
+        let p = Params::default();
+        let n = nominal(&p, 1.0, [0.0; 3]);
+        let (cx, cxd) = (0.0, 0.6);
+        let t = reach_time(&p, cx, cxd, n.s, n.t_step).unwrap();
+        let z = p.zmp_x[1];
+        let (_, xd) = lip::propagate(p.c, cx - z, cxd, t);
+        let f = step(&p, xd, n.s, n.tau, n.t_step);
+        assert!((f - p.step_x[1]).abs() < 1e-12, "{f}");
+        // a state the toe can stop never exceeds the reach
+        assert_eq!(reach_time(&p, 0.0, 0.1, n.s, n.t_step), None);
     }
 }
