@@ -52,6 +52,27 @@ fn alive(pid: u32) -> bool {
         .unwrap_or(false)
 }
 
+/// Every bus service and node of `inst` still known on this machine (shared
+/// memory under /dev/shm and iceoryx2's service files).
+fn leftovers(inst: &str) -> Vec<String> {
+    use iceoryx2::prelude::*;
+    let prefix = format!("capstep/{inst}/");
+    let mut out = Vec::new();
+    ipc::Service::list(iceoryx2::config::Config::global_config(), |s| {
+        let name = s.static_details.name().as_str().to_owned();
+        if name.starts_with(&prefix) {
+            out.push(format!("service {name}"));
+        }
+        CallbackProgression::Continue
+    })
+    .unwrap();
+    let i = capstep_interfaces::bus::InstanceName::new(inst).unwrap();
+    for n in capstep_interfaces::bus::nodes(&i).unwrap() {
+        out.push(format!("node {} (pid {}, alive {})", n.name, n.pid, n.alive));
+    }
+    out
+}
+
 fn report(path: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
 }
@@ -153,6 +174,8 @@ fn plain_processes_run_prefixed_and_stop_at_the_duration() {
         .and_then(|s| s.trim().parse().ok())
         .expect("grandchild pid printed");
     assert!(!alive(gc), "grandchild {gc} survived");
+    // The launcher's own status subscribers are gone with it.
+    assert_eq!(leftovers(&instance("plain")), Vec::<String>::new());
     let _ = std::fs::remove_dir_all(&d);
 }
 

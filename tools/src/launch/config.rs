@@ -11,7 +11,7 @@ use super::params::validate_params;
 use super::toml_read::{At, Doc, Tab};
 
 /// How the simulator paces cycles (see DESIGN.md, "One cycle").
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Mode {
     /// Step only when `JointTargets[k]` has arrived: deterministic.

@@ -193,9 +193,38 @@ fn plan_puts_the_simulator_last_with_the_node_flags() {
     assert_eq!(s.program, Path::new("/x/capstep"));
     assert_eq!(
         s.display(),
-        "/x/capstep node simulator --instance t1 --control-hz 100 --physics-hz 1000 \
-         --params-json {\"kp\":300} --duration 1.5 --report /tmp/r.json --lockstep --hold"
+        "/x/capstep node simulator --instance t1 --control-hz 100 --physics-hz 1000 --lockstep \
+         --params-json {\"kp\":300} --duration 1.5 --report /tmp/r.json --hold"
     );
+}
+
+#[test]
+fn nodes_get_only_the_flags_they_accept() {
+    let c = parse(
+        "[process.estimator.params]\nvelocity_window = 4\n\
+         [process.balance.params]\nvx_max = 0.2\n\
+         [process.motion.params]\nxi = 0.5\n",
+    )
+    .unwrap();
+    let p = plan(&c, &settings(), Path::new("/x/capstep")).unwrap();
+    let line = |n: &str| p.iter().find(|q| q.name == n).unwrap().display();
+    assert_eq!(
+        line("estimator"),
+        "/x/capstep node estimator --instance t1 --params-json {\"velocity_window\":4}"
+    );
+    assert_eq!(
+        line("balance"),
+        "/x/capstep node balance --instance t1 --params-json {\"vx_max\":0.2}"
+    );
+    assert_eq!(
+        line("motion"),
+        "/x/capstep node motion --instance t1 --control-hz 100 --params-json {\"xi\":0.5} \
+         --balance-params-json {\"vx_max\":0.2}"
+    );
+    assert!(p.iter().all(|q| q.wait_ready && q.is_node));
+    assert!(p
+        .iter()
+        .all(|q| q.env.get("CAPSTEP_CONTROL_HZ").map(String::as_str) == Some("100")));
 }
 
 #[test]

@@ -11,6 +11,7 @@
 
 mod cleanup;
 mod config;
+mod node_flags;
 mod output;
 mod params;
 mod plan;

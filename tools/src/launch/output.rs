@@ -111,16 +111,46 @@ impl Console {
     }
 }
 
+/// How a reader recognises a child's readiness: the line `ready` on its
+/// stdout, or a log line (either stream) with the words `<name> ready`
+/// (what the nodes log through `tracing` once their ports are open).
+pub struct ReadyWatch {
+    pub tx: Sender<String>,
+    /// `<name> ready`.
+    phrase: String,
+}
+
+impl ReadyWatch {
+    pub fn new(tx: Sender<String>, name: &str) -> Self {
+        Self {
+            tx,
+            phrase: format!("{name} ready"),
+        }
+    }
+
+    /// Whether `line` (of stdout when `stdout`) announces readiness.
+    pub fn matches(&self, line: &str, stdout: bool) -> bool {
+        if stdout && line.trim() == super::supervise::READY_TOKEN {
+            return true;
+        }
+        let word = |c: Option<char>| c.is_some_and(|c| c.is_alphanumeric() || c == '_');
+        line.match_indices(&self.phrase).any(|(i, _)| {
+            !word(line[..i].chars().next_back())
+                && !word(line[i + self.phrase.len()..].chars().next())
+        })
+    }
+}
+
 /// Forwards every line of `stream` (a child's stdout or stderr) to the
-/// console until EOF. Lines exactly equal to `ready_token` on stdout are also
-/// reported on `ready` (the node readiness protocol, see `supervise`).
+/// console until EOF, reporting the child's name on `ready` when a line
+/// announces its readiness (see [`ReadyWatch`]).
 pub fn spawn_reader(
     console: Arc<Console>,
     name: String,
     index: usize,
     to_stderr: bool,
     stream: impl Read + Send + 'static,
-    ready: Option<(Sender<String>, &'static str)>,
+    ready: Option<ReadyWatch>,
 ) -> std::io::Result<JoinHandle<()>> {
     std::thread::Builder::new()
         .name(format!("out-{name}"))
@@ -134,9 +164,9 @@ pub fn spawn_reader(
                     Ok(_) => {
                         let line = String::from_utf8_lossy(&buf);
                         let line = line.trim_end_matches(['\n', '\r']);
-                        if let Some((tx, token)) = &ready {
-                            if line.trim() == *token {
-                                let _ = tx.send(name.clone());
+                        if let Some(w) = &ready {
+                            if w.matches(line, !to_stderr) {
+                                let _ = w.tx.send(name.clone());
                             }
                         }
                         console.child_line(&name, index, to_stderr, line);
@@ -144,4 +174,28 @@ pub fn spawn_reader(
                 }
             }
         })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn readiness_is_the_ready_line_or_the_named_log_phrase() {
+        let (tx, _rx) = std::sync::mpsc::channel();
+        let w = ReadyWatch::new(tx, "motion");
+        assert!(w.matches("ready", true));
+        assert!(w.matches("  ready  ", true));
+        assert!(
+            !w.matches("ready", false),
+            "the bare token counts on stdout only"
+        );
+        let log = "\x1b[32m INFO\x1b[0m capstep_motion::node: motion ready instance=x";
+        assert!(w.matches(log, false));
+        assert!(w.matches("motion ready", true));
+        assert!(!w.matches("motion readying", false));
+        assert!(!w.matches("locomotion ready", false));
+        assert!(!w.matches("estimator ready", false));
+        assert!(!w.matches("not ready yet", true));
+    }
 }

@@ -4,10 +4,11 @@
 //!
 //! # The node convention
 //! A process without `program` runs `capstep node <name>` (this very
-//! executable) and gets the standard flags
-//! `--instance I --control-hz C --physics-hz P --lockstep|--realtime`, plus
-//! `--params-json '<json>'` when its table has `params`; the simulator also
-//! gets `--scenario`, `--duration` and `--report`. A process with its own
+//! executable) with `--instance I` and those of the standard flags its
+//! command line has (see `node_flags`): `--control-hz C --physics-hz P
+//! --lockstep|--realtime`, `--params-json '<json>'` when its table has
+//! `params`, `--balance-params-json` (motion), and for the simulator
+//! `--scenario`, `--duration` and `--report`. A process with its own
 //! `program` gets only its `program` and `args`. Every process, either kind,
 //! sees the same values in its environment: `CAPSTEP_INSTANCE`,
 //! `CAPSTEP_CONTROL_HZ`, `CAPSTEP_PHYSICS_HZ`, `CAPSTEP_MODE` and, with
@@ -24,6 +25,7 @@ use std::path::{Path, PathBuf};
 use capstep_interfaces::config::ConfigError;
 
 use super::config::{LaunchConfig, Mode, ProcessSpec};
+use super::node_flags::{flags_of, Flag};
 
 /// Name of the process that owns the clock and ends the run.
 pub const SIMULATOR: &str = "simulator";
@@ -127,24 +129,38 @@ fn plan_one(
     if is_node {
         let mut push = |a: &str, v: String| {
             args.push(a.into());
-            args.push(v.into());
+            if !v.is_empty() {
+                args.push(v.into());
+            }
         };
         push("--instance", run.instance.clone());
-        push("--control-hz", run.control_hz.to_string());
-        push("--physics-hz", run.physics_hz.to_string());
-        if let Some(j) = params {
-            push("--params-json", j);
-        }
-        if p.name == SIMULATOR {
-            if let Some(s) = &run.scenario {
-                push("--scenario", s.display().to_string());
+        for f in flags_of(&p.name) {
+            match f {
+                Flag::ControlHz => push("--control-hz", run.control_hz.to_string()),
+                Flag::PhysicsHz => push("--physics-hz", run.physics_hz.to_string()),
+                Flag::Mode => push(run.mode.flag(), String::new()),
+                Flag::ParamsJson => {
+                    if let Some(j) = &params {
+                        push("--params-json", j.clone());
+                    }
+                }
+                Flag::BalanceParamsJson => {
+                    let balance = cfg.processes.iter().find(|q| q.name == "balance");
+                    if let Some(j) = balance.and_then(|b| b.params.as_ref()) {
+                        push("--balance-params-json", j.to_string());
+                    }
+                }
+                Flag::Run => {
+                    if let Some(s) = &run.scenario {
+                        push("--scenario", s.display().to_string());
+                    }
+                    if let Some(d) = run.duration {
+                        push("--duration", d.to_string());
+                    }
+                    push("--report", run.sim_report.display().to_string());
+                }
             }
-            if let Some(d) = run.duration {
-                push("--duration", d.to_string());
-            }
-            push("--report", run.sim_report.display().to_string());
         }
-        args.push(run.mode.flag().into());
     }
     args.extend(p.args.iter().map(OsString::from));
     Ok(Planned {

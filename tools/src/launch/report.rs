@@ -11,8 +11,9 @@ use serde::{Deserialize, Serialize};
 
 use super::config::Mode;
 
-/// What the simulator reports at the end of its run (`--report`). Fields the
-/// launcher does not know are kept in `extra` and written through unchanged.
+/// What the simulator reports at the end of its run (`--report`): the fields
+/// the launcher acts on are typed; every other field (latency, wall time,
+/// sim speed, ...) is kept in `extra` and written through unchanged.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SimReport {
     /// True when the robot fell.
@@ -27,9 +28,6 @@ pub struct SimReport {
     /// Cycles whose joint targets missed the deadline (realtime mode).
     #[serde(default)]
     pub missed_deadlines: u64,
-    /// Latency statistics of the cycle, µs, as the simulator reports them.
-    #[serde(default)]
-    pub latency_us: serde_json::Value,
     /// The pushes applied, as the simulator reports them.
     #[serde(default)]
     pub pushes: serde_json::Value,
@@ -71,17 +69,24 @@ impl ProcessExit {
     }
 }
 
-/// The report of `capstep launch`.
+/// The settings the launcher ran with.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct LaunchReport {
+pub struct LaunchInfo {
     /// The launch file used (`<embedded>/launch.toml` for the built-in one).
-    pub launch_file: String,
+    pub file: String,
     pub instance: String,
-    pub mode: String,
+    pub mode: Mode,
     pub control_hz: f64,
     pub physics_hz: f64,
+}
+
+/// The report of `capstep launch`: the simulator's report at the top level,
+/// plus `outcome`, `launch` and `processes`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct LaunchReport {
     /// How the run ended: "completed", "interrupted", or "failed: <why>".
     pub outcome: String,
+    pub launch: LaunchInfo,
     /// The simulator's report, flattened into this one (absent when the set
     /// had no simulator or it wrote none).
     #[serde(flatten)]
@@ -90,23 +95,10 @@ pub struct LaunchReport {
 }
 
 impl LaunchReport {
-    pub fn new(
-        launch_file: &str,
-        instance: &str,
-        mode: Mode,
-        control_hz: f64,
-        physics_hz: f64,
-    ) -> Self {
+    pub fn new(launch: LaunchInfo) -> Self {
         Self {
-            launch_file: launch_file.to_owned(),
-            instance: instance.to_owned(),
-            mode: match mode {
-                Mode::Lockstep => "lockstep".into(),
-                Mode::Realtime => "realtime".into(),
-            },
-            control_hz,
-            physics_hz,
             outcome: String::new(),
+            launch,
             sim: None,
             processes: Vec::new(),
         }
@@ -127,13 +119,20 @@ mod tests {
     fn sim_fields_pass_through_and_extras_survive() {
         let sim: SimReport = serde_json::from_str(
             r#"{"fell":true,"fall_time":2.5,"sim_time":2.5,"cycles":250,"missed_deadlines":3,
-                "latency_us":{"p50":12.0},"pushes":[{"t":1.0,"impulse":[1,0,0]}],"seed":7}"#,
+                "latency":{"p50_us":12.0},"pushes":[{"at":1.0,"impulse":[1,0,0]}],"seed":7,
+                "mode":"lockstep"}"#,
         )
         .unwrap();
         assert_eq!(sim.cycles, 250);
         assert_eq!(sim.fall_time, Some(2.5));
         assert_eq!(sim.extra.get("seed"), Some(&serde_json::json!(7)));
-        let mut r = LaunchReport::new("launch.toml", "x", Mode::Lockstep, 100.0, 1000.0);
+        let mut r = LaunchReport::new(LaunchInfo {
+            file: "launch.toml".into(),
+            instance: "x".into(),
+            mode: Mode::Lockstep,
+            control_hz: 100.0,
+            physics_hz: 1000.0,
+        });
         r.sim = Some(sim);
         r.processes.push(ProcessExit {
             name: "simulator".into(),
@@ -145,6 +144,9 @@ mod tests {
         let j = serde_json::to_value(&r).unwrap();
         assert_eq!(j["fell"], serde_json::json!(true));
         assert_eq!(j["seed"], serde_json::json!(7));
+        assert_eq!(j["latency"]["p50_us"], serde_json::json!(12.0));
+        assert_eq!(j["mode"], serde_json::json!("lockstep"));
+        assert_eq!(j["launch"]["mode"], serde_json::json!("lockstep"));
         assert_eq!(j["pushes"][0]["impulse"][0], serde_json::json!(1));
         assert_eq!(j["processes"][0]["code"], serde_json::json!(1));
         let back: LaunchReport = serde_json::from_value(j).unwrap();

@@ -12,7 +12,7 @@ use super::cleanup::{clean_instance, describe_node};
 use super::config::{LaunchConfig, Mode};
 use super::output::Console;
 use super::plan::{plan, Planned, RunSettings, SIMULATOR};
-use super::report::{LaunchReport, SimReport};
+use super::report::{LaunchInfo, LaunchReport, SimReport};
 use super::status::StatusLine;
 use super::supervise::{describe_exit, spawn, stop_all, Running, STOP_GRACE};
 use super::{LaunchArgs, READY_TIMEOUT};
@@ -123,7 +123,13 @@ pub fn run(cfg: LaunchConfig, args: LaunchArgs) -> anyhow::Result<ExitCode> {
         Err(e) => console.note(&e),
     }
 
-    let mut report = LaunchReport::new(&cfg.file, &instance, mode, cfg.control_hz, cfg.physics_hz);
+    let mut report = LaunchReport::new(LaunchInfo {
+        file: cfg.file.clone(),
+        instance: instance.clone(),
+        mode,
+        control_hz: cfg.control_hz,
+        physics_hz: cfg.physics_hz,
+    });
     report.processes = children.iter().map(Running::record).collect();
     let has_sim = planned.iter().any(|p| p.name == SIMULATOR && p.is_node);
     let (code, outcome) = match &end {

@@ -12,12 +12,12 @@ use std::time::{Duration, Instant};
 use nix::sys::signal::{killpg, Signal};
 use nix::unistd::Pid;
 
-use super::output::{spawn_reader, Console};
+use super::output::{spawn_reader, Console, ReadyWatch};
 use super::plan::Planned;
 use super::report::ProcessExit;
 
 /// The line a node prints on stdout once its subscriptions and publishers
-/// are open.
+/// are open (or it logs `<name> ready`, see [`ReadyWatch`]).
 pub const READY_TOKEN: &str = "ready";
 
 /// How long children get between SIGTERM and SIGKILL.
@@ -86,25 +86,27 @@ pub fn spawn(
         .process_group(0);
     let mut child = cmd.spawn()?;
     let mut readers = Vec::new();
+    let watch = |tx: &Sender<String>| ReadyWatch::new(tx.clone(), &p.name);
     if let Some(out) = child.stdout.take() {
-        let r = ready.map(|tx| (tx, READY_TOKEN));
+        let w = ready.as_ref().map(watch);
         readers.push(spawn_reader(
             console.clone(),
             p.name.clone(),
             index,
             false,
             out,
-            r,
+            w,
         )?);
     }
     if let Some(err) = child.stderr.take() {
+        let w = ready.as_ref().map(watch);
         readers.push(spawn_reader(
             console.clone(),
             p.name.clone(),
             index,
             true,
             err,
-            None,
+            w,
         )?);
     }
     Ok(Running {
