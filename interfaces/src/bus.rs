@@ -187,3 +187,6 @@ pub fn nodes(instance: &InstanceName) -> Result<Vec<NodeInfo>, BusError> {
     })?;
     Ok(out)
 }
+
+#[cfg(test)]
+mod tests;

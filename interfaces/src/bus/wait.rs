@@ -85,10 +85,21 @@ impl Waiter<'_> {
     /// Blocks for at most `timeout` until an attached topic is notified. Every
     /// pending notification is consumed (otherwise the WaitSet would wake again
     /// at once); the messages stay in the subscribers.
+    ///
+    /// The timeout is rounded up to whole milliseconds (epoll); a notification
+    /// wakes the waiter within microseconds regardless. Timeouts beyond
+    /// `i32::MAX` ms (24.8 days) mean "no timeout".
     pub fn wait(&self, timeout: Duration) -> Result<Wake, BusError> {
         if stop::requested() {
             return Ok(Wake::Stop);
         }
+        // iceoryx2 hands epoll the timeout as an i32 of ms, and only
+        // Duration::MAX as "block".
+        let timeout = if timeout >= Duration::from_millis(i32::MAX as u64) {
+            Duration::MAX
+        } else {
+            timeout
+        };
         let mut notified = false;
         let mut drain_error = None;
         let on_event = |id: WaitSetAttachmentId<ipc::Service>| {
