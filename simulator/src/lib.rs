@@ -7,7 +7,10 @@
 
 pub mod config;
 pub mod measure;
+pub mod node;
 pub mod noise;
+pub mod report;
+pub mod schedule;
 pub mod sim;
 pub mod world;
 
@@ -23,7 +26,7 @@ pub enum SimError {
     /// The robot description cannot be used.
     #[error("robot description: {0}")]
     Robot(String),
-    /// The joint targets of cycle k had a non-finite value; the previous targets were held.
-    #[error("joint targets of cycle {0} are not finite; holding the previous targets")]
+    /// The joint targets of cycle k had a non-finite value and were rejected.
+    #[error("joint targets of cycle {0} are not finite")]
     BadTargets(u64),
 }

@@ -247,17 +247,18 @@ impl Sim {
     }
 
     /// Applies `input` for one control period and returns the observation of
-    /// the next cycle. Non-finite targets are rejected and the previous
-    /// targets held (as servos would); the error says so.
+    /// the next cycle. Non-finite targets are rejected without stepping
+    /// ([`SimError::BadTargets`]): the caller holds the previous targets, as
+    /// servos would. A non-finite push is ignored.
     pub fn step(&mut self, input: &CycleInput) -> Result<Observation, SimError> {
-        let accepted = input.q.is_finite() && input.qd.is_finite();
-        if accepted {
-            self.targets = CycleInput {
-                push: None,
-                ..*input
-            };
-            self.apply_motors();
+        if !(input.q.is_finite() && input.qd.is_finite()) {
+            return Err(SimError::BadTargets(self.k));
         }
+        self.targets = CycleInput {
+            push: None,
+            ..*input
+        };
+        self.apply_motors();
         let push = input.push.filter(|j| j.iter().all(|x| x.is_finite()));
         for s in 0..self.steps_per_cycle {
             match push {
@@ -266,11 +267,7 @@ impl Sim {
             }
         }
         self.k += 1;
-        let obs = self.observe();
-        if !accepted {
-            return Err(SimError::BadTargets(self.k - 1));
-        }
-        Ok(obs)
+        Ok(self.observe())
     }
 
     /// One physics step, no push.

@@ -250,7 +250,11 @@ fn non_finite_targets_are_rejected_and_held() {
     let mut sim = new_sim(SimConfig::default());
     let mut input = held(&sim, None);
     input.q.left.knee = f64::NAN;
-    assert!(sim.step(&input).is_err());
+    assert!(matches!(
+        sim.step(&input),
+        Err(capstep_simulator::SimError::BadTargets(0))
+    ));
+    assert_eq!(sim.k(), 0, "a rejected input does not step");
     let o = sim.step(&held(&sim, None)).unwrap();
     assert!(!o.truth.fallen);
     assert!(o.sensors.q.is_finite());

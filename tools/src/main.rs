@@ -40,7 +40,10 @@ enum Cmd {
 }
 
 #[derive(Subcommand)]
-enum NodeCmd {}
+enum NodeCmd {
+    /// The rapier3d simulator: publishes Sensors, Command, Push, GroundTruth; applies JointTargets.
+    Simulator(capstep_simulator::node::Args),
+}
 
 fn main() -> ExitCode {
     tracing_subscriber::fmt()
@@ -52,7 +55,11 @@ fn main() -> ExitCode {
         .init();
     let cli = Cli::parse();
     let result: anyhow::Result<ExitCode> = match cli.cmd {
-        Cmd::Node(node) => match node {},
+        Cmd::Node(node) => match node {
+            NodeCmd::Simulator(args) => {
+                capstep_simulator::node::run(args).map_err(anyhow::Error::from)
+            }
+        },
         Cmd::Launch(args) => launch::main(args),
         Cmd::Velocity(args) => cmd::cmd(args),
         Cmd::Push(args) => cmd::push(args),

@@ -1,0 +1,351 @@
+//! `capstep node simulator`: the process shell around [`Sim`]. It owns the
+//! clock of the pipeline: every cycle k it publishes Sensors[k], Command[k],
+//! Push[k] and GroundTruth[k], then applies JointTargets[k] for one control
+//! period.
+//!
+//! - **Lockstep** (default): steps only when JointTargets[k] has arrived;
+//!   gives up with an error after `--target-timeout` seconds.
+//! - **Realtime**: paces to the wall clock with absolute deadlines
+//!   t₀ + k·T; targets missing at the deadline are a counted missed deadline
+//!   and the joints hold their last targets.
+//! - **Hold** (`--hold`): runs alone, the joints held at the standing pose.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::{Duration, Instant};
+
+use capstep_interfaces::bus::{Bus, BusError, InstanceName, Wake};
+use capstep_interfaces::config::ConfigError;
+use capstep_interfaces::scenario::Scenario;
+use capstep_interfaces::{
+    exit, Command, CommandRequest, GroundTruth, JointTargets, Push, PushRequest, Sensors,
+};
+
+use crate::report::{LatencyReport, PushReport, Report};
+use crate::schedule::Schedule;
+use crate::sim::default_standing;
+use crate::{CycleInput, Sim, SimConfig, SimError};
+
+/// Flags of `capstep node simulator`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct Args {
+    /// Instance name: the bus prefix `capstep/<instance>/`.
+    #[arg(long, default_value = capstep_interfaces::bus::DEFAULT_INSTANCE)]
+    pub instance: String,
+    /// Physics rate, Hz.
+    #[arg(long, default_value_t = 1000.0)]
+    pub physics_hz: f64,
+    /// Control rate, Hz (the control period must be a whole number of physics steps).
+    #[arg(long, default_value_t = 100.0)]
+    pub control_hz: f64,
+    /// Step only when JointTargets[k] has arrived (the default).
+    #[arg(long, conflicts_with = "realtime")]
+    pub lockstep: bool,
+    /// Pace to the wall clock; late targets are missed deadlines.
+    #[arg(long)]
+    pub realtime: bool,
+    /// Scenario file (velocity commands, pushes).
+    #[arg(long)]
+    pub scenario: Option<PathBuf>,
+    /// Run length, s (overrides the scenario's; without either, run until SIGINT/SIGTERM).
+    #[arg(long)]
+    pub duration: Option<f64>,
+    /// Write the run report (JSON) here.
+    #[arg(long)]
+    pub report: Option<PathBuf>,
+    /// Run alone with the joints held at the standing pose (no JointTargets needed).
+    #[arg(long)]
+    pub hold: bool,
+    /// Seed of the sensor noise generator (overrides `noise.seed` of the params).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Simulator parameters as JSON ([`SimConfig`]: kp, kd, effort, solver_iterations,
+    /// friction, gravity, fall_tilt, fall_height_fraction, noise, ...); the rates
+    /// come from --physics-hz and --control-hz.
+    #[arg(long)]
+    pub params_json: Option<String>,
+    /// Lockstep: give up when JointTargets[k] has not arrived within this many seconds.
+    #[arg(long, default_value_t = 5.0)]
+    pub target_timeout: f64,
+    /// Lockstep: how long to wait for the first JointTargets (other processes starting), s.
+    #[arg(long, default_value_t = 30.0)]
+    pub startup_timeout: f64,
+    /// End the run as soon as the robot has fallen.
+    #[arg(long)]
+    pub stop_on_fall: bool,
+}
+
+/// Why the simulator process failed.
+#[derive(Debug, thiserror::Error)]
+pub enum NodeError {
+    #[error("{0}")]
+    Input(#[from] ConfigError),
+    #[error("{0}")]
+    Sim(#[from] SimError),
+    #[error("{0}")]
+    Bus(#[from] BusError),
+    #[error("--{flag}: {message}")]
+    Flag { flag: &'static str, message: String },
+    #[error("lockstep: no JointTargets for cycle {k} within {timeout} s (is the motion process running?)")]
+    TargetsTimeout { k: u64, timeout: f64 },
+    #[error("cannot write the report {path}: {reason}")]
+    Report { path: String, reason: String },
+}
+
+/// CLOCK_MONOTONIC now, ns (the clock of `Header::stamp_ns`); 0 if the clock
+/// cannot be read.
+pub fn monotonic_ns() -> u64 {
+    use iceoryx2_bb_posix::clock::{ClockType, Time};
+    Time::now_with_clock(ClockType::Monotonic)
+        .map(|t| t.seconds() * 1_000_000_000 + u64::from(t.nanoseconds()))
+        .unwrap_or(0)
+}
+
+fn seconds(flag: &'static str, v: f64) -> Result<Duration, NodeError> {
+    Duration::try_from_secs_f64(v).map_err(|_| NodeError::Flag {
+        flag,
+        message: format!("expected a duration in seconds >= 0, got {v}"),
+    })
+}
+
+/// Runs the simulator process; the exit code is 0, or 1 when the robot fell.
+pub fn run(args: Args) -> Result<ExitCode, NodeError> {
+    let scenario = match &args.scenario {
+        Some(p) => Scenario::load(p)?,
+        None => Scenario::standing(f64::INFINITY),
+    };
+    let duration = match args.duration {
+        Some(d) if d.is_finite() && d > 0.0 => d,
+        Some(d) => {
+            return Err(NodeError::Flag {
+                flag: "duration",
+                message: format!("expected > 0 s, got {d}"),
+            })
+        }
+        None => scenario.duration,
+    };
+    let target_timeout = seconds("target-timeout", args.target_timeout)?;
+    let startup_timeout = seconds("startup-timeout", args.startup_timeout)?;
+    let mut cfg: SimConfig = match &args.params_json {
+        Some(j) => serde_json::from_str(j).map_err(|e| NodeError::Flag {
+            flag: "params-json",
+            message: e.to_string(),
+        })?,
+        None => SimConfig::default(),
+    };
+    cfg.physics_hz = args.physics_hz;
+    cfg.control_hz = args.control_hz;
+    if let Some(seed) = args.seed {
+        cfg.noise.seed = seed;
+    }
+    let mut sim = Sim::new(cfg, default_standing())?;
+    let instance = InstanceName::new(&args.instance)?;
+
+    let bus = Bus::open(&instance, "simulator")?;
+    let sensors_pub = bus.publisher::<Sensors>()?;
+    let command_pub = bus.publisher::<Command>()?;
+    let push_pub = bus.publisher::<Push>()?;
+    let truth_pub = bus.publisher::<GroundTruth>()?;
+    let targets_sub = bus.subscriber::<JointTargets>()?;
+    let cmd_sub = bus.subscriber::<CommandRequest>()?;
+    let push_sub = bus.subscriber::<PushRequest>()?;
+    let ws = bus.waitset()?;
+    let waiter = ws.waiter(&[&targets_sub])?;
+
+    let mode = match (args.realtime, args.hold) {
+        (false, false) => "lockstep",
+        (true, false) => "realtime",
+        (false, true) => "lockstep+hold",
+        (true, true) => "realtime+hold",
+    };
+    tracing::info!(instance = %instance.as_str(), mode, duration, "simulator ready");
+
+    let period = sim.period();
+    let mut schedule = Schedule::new(scenario);
+    let mut pushes_applied = 0u32;
+    let mut last = CycleInput {
+        q: sim.standing(),
+        ..Default::default()
+    };
+    let mut latency_ns = Vec::new();
+    let mut missed = 0u64;
+    let mut bad_targets = 0u64;
+    let mut fall_time = None;
+    let mut drift: f64 = 0.0;
+    let mut obs = sim.observe();
+    let start_xy = [obs.truth.trunk_pos[0], obs.truth.trunk_pos[1]];
+    let t0 = Instant::now();
+    let mut failure = None;
+    let stopped_by;
+
+    loop {
+        let k = sim.k();
+        let t = sim.time();
+        if args.realtime {
+            // Absolute deadlines: cycle k is published at t₀ + k·T, no drift.
+            let due = t0 + Duration::from_secs_f64(t);
+            if let Some(wait) = due.checked_duration_since(Instant::now()) {
+                std::thread::sleep(wait);
+            }
+        }
+        while let Some(r) = push_sub.try_recv()? {
+            schedule.request_push(r.impulse);
+        }
+        if let Some(r) = cmd_sub.latest()? {
+            schedule.request_command(t, r.v);
+        }
+        let push = schedule.take_push(t, period);
+        if push.is_some() {
+            pushes_applied += 1;
+        }
+        let stamp = monotonic_ns();
+        obs.sensors.header.stamp_ns = stamp;
+        obs.truth.header.stamp_ns = stamp;
+        let header = obs.sensors.header;
+        sensors_pub.publish(&obs.sensors)?;
+        command_pub.publish(&Command {
+            header,
+            v: schedule.command(t),
+        })?;
+        push_pub.publish(&Push {
+            header,
+            impulse: push.unwrap_or([0.0; 3]),
+            active: push.is_some(),
+            count: pushes_applied,
+        })?;
+        truth_pub.publish(&obs.truth)?;
+        drift = drift.max(
+            ((obs.truth.trunk_pos[0] - start_xy[0]).powi(2)
+                + (obs.truth.trunk_pos[1] - start_xy[1]).powi(2))
+            .sqrt(),
+        );
+        if obs.truth.fallen && fall_time.is_none() {
+            fall_time = Some(t);
+            tracing::warn!(t, "the robot fell");
+        }
+        if bus.should_stop() {
+            stopped_by = "signal";
+            break;
+        }
+        if t + 0.5 * period >= duration {
+            stopped_by = "duration";
+            break;
+        }
+        if args.stop_on_fall && fall_time.is_some() {
+            stopped_by = "fell";
+            break;
+        }
+
+        let mut input = last;
+        if !args.hold {
+            let got = if args.realtime {
+                let deadline = t0 + Duration::from_secs_f64(t + period);
+                let mut got = None;
+                let wake = waiter.wait_until(deadline, || {
+                    got = targets_sub.take_cycle(k)?;
+                    Ok(got.is_some())
+                })?;
+                if wake == Wake::Stop {
+                    stopped_by = "signal";
+                    break;
+                }
+                if got.is_none() {
+                    missed += 1;
+                }
+                got
+            } else {
+                let timeout = if k == 0 {
+                    startup_timeout
+                } else {
+                    target_timeout
+                };
+                match waiter.recv_cycle(&targets_sub, k, timeout)? {
+                    Some(g) => Some(g),
+                    None if bus.should_stop() => {
+                        stopped_by = "signal";
+                        break;
+                    }
+                    None => {
+                        failure = Some(NodeError::TargetsTimeout {
+                            k,
+                            timeout: timeout.as_secs_f64(),
+                        });
+                        stopped_by = "timeout";
+                        break;
+                    }
+                }
+            };
+            if let Some(jt) = got {
+                latency_ns.push(monotonic_ns().saturating_sub(jt.header.stamp_ns));
+                input.q = jt.q;
+                input.qd = jt.qd;
+            }
+        }
+        input.push = push;
+        obs = match sim.step(&input) {
+            Ok(o) => {
+                last = CycleInput {
+                    push: None,
+                    ..input
+                };
+                o
+            }
+            Err(SimError::BadTargets(bad_k)) => {
+                bad_targets += 1;
+                tracing::warn!(
+                    k = bad_k,
+                    "non-finite joint targets rejected; holding the previous ones"
+                );
+                sim.step(&CycleInput { push, ..last })?
+            }
+            Err(e) => return Err(e.into()),
+        };
+    }
+
+    let wall = t0.elapsed().as_secs_f64();
+    let report = Report {
+        instance: instance.as_str().to_owned(),
+        mode: mode.to_owned(),
+        scenario: args.scenario.as_ref().map(|p| p.display().to_string()),
+        physics_hz: args.physics_hz,
+        control_hz: args.control_hz,
+        fell: fall_time.is_some(),
+        fall_time,
+        sim_time: sim.time(),
+        cycles: sim.k(),
+        wall_time: wall,
+        sim_speed: if wall > 0.0 { sim.time() / wall } else { 0.0 },
+        missed_deadlines: missed,
+        bad_targets,
+        trunk_drift: drift,
+        latency: LatencyReport::from_ns(&latency_ns),
+        pushes: sim.pushes().iter().map(PushReport::from).collect(),
+        stopped_by: stopped_by.to_owned(),
+    };
+    tracing::info!(
+        sim_time = report.sim_time,
+        cycles = report.cycles,
+        fell = report.fell,
+        missed = report.missed_deadlines,
+        stopped_by = %report.stopped_by,
+        "simulator stopped"
+    );
+    if let Some(path) = &args.report {
+        let json = serde_json::to_string_pretty(&report).map_err(|e| NodeError::Report {
+            path: path.display().to_string(),
+            reason: e.to_string(),
+        })?;
+        std::fs::write(path, json + "\n").map_err(|e| NodeError::Report {
+            path: path.display().to_string(),
+            reason: e.to_string(),
+        })?;
+    }
+    if let Some(f) = failure {
+        return Err(f);
+    }
+    Ok(ExitCode::from(if report.fell {
+        exit::FAILED
+    } else {
+        exit::OK
+    }))
+}

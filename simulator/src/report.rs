@@ -1,0 +1,118 @@
+//! The run report written by `capstep node simulator --report FILE.json`, and
+//! the latency statistics it contains.
+
+use serde::{Deserialize, Serialize};
+
+use crate::PushMeasurement;
+
+/// One push as reported.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct PushReport {
+    /// Sim time, s.
+    pub at: f64,
+    /// Commanded impulse J, N·s in W.
+    pub impulse: [f64; 3],
+    /// Change of the robot's total linear momentum caused by the push, N·s in W
+    /// (see [`PushMeasurement::momentum_change`]).
+    pub momentum_change: [f64; 3],
+    /// The same over the push's physics step, gravity and reported contact
+    /// impulses removed (see [`PushMeasurement::momentum_change_step`]).
+    pub momentum_change_step: [f64; 3],
+}
+
+impl From<&PushMeasurement> for PushReport {
+    fn from(p: &PushMeasurement) -> Self {
+        Self {
+            at: p.at,
+            impulse: p.impulse,
+            momentum_change: p.momentum_change,
+            momentum_change_step: p.momentum_change_step,
+        }
+    }
+}
+
+/// Latency of the loop, `now − JointTargets.header.stamp_ns` when the targets
+/// arrive, µs.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct LatencyReport {
+    pub samples: usize,
+    pub p50_us: Option<f64>,
+    pub p99_us: Option<f64>,
+    pub max_us: Option<f64>,
+}
+
+impl LatencyReport {
+    /// Nearest-rank percentiles of `ns` (unsorted), in µs.
+    pub fn from_ns(ns: &[u64]) -> Self {
+        let mut v = ns.to_vec();
+        v.sort_unstable();
+        let rank = |p: f64| -> Option<f64> {
+            if v.is_empty() {
+                return None;
+            }
+            // Nearest rank: the smallest value with at least p of the samples at or below it.
+            let r = ((p * v.len() as f64).ceil() as usize).clamp(1, v.len());
+            Some(v[r - 1] as f64 / 1e3)
+        };
+        Self {
+            samples: v.len(),
+            p50_us: rank(0.50),
+            p99_us: rank(0.99),
+            max_us: v.last().map(|&x| x as f64 / 1e3),
+        }
+    }
+}
+
+/// The report of one simulator run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Report {
+    pub instance: String,
+    /// "lockstep", "realtime", or either with "+hold".
+    pub mode: String,
+    pub scenario: Option<String>,
+    pub physics_hz: f64,
+    pub control_hz: f64,
+    /// True once the fall detector fired (trunk tilt > limit or CoM too low).
+    pub fell: bool,
+    /// Sim time of the first fallen cycle, s; null if the robot did not fall.
+    pub fall_time: Option<f64>,
+    /// Sim time reached, s.
+    pub sim_time: f64,
+    /// Control cycles stepped.
+    pub cycles: u64,
+    /// Wall-clock time of the loop, s.
+    pub wall_time: f64,
+    /// Sim seconds per wall second.
+    pub sim_speed: f64,
+    /// Cycles whose joint targets had not arrived by the deadline (realtime).
+    pub missed_deadlines: u64,
+    /// Cycles whose joint targets were rejected as non-finite.
+    pub bad_targets: u64,
+    /// Largest horizontal distance of the trunk from its start, m.
+    pub trunk_drift: f64,
+    pub latency: LatencyReport,
+    pub pushes: Vec<PushReport>,
+    /// Why the run ended: "duration", "signal", "fell".
+    pub stopped_by: String,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn nearest_rank_percentiles() {
+        let ns: Vec<u64> = (1..=100).rev().map(|x| x * 1000).collect();
+        let r = LatencyReport::from_ns(&ns);
+        assert_eq!(r.samples, 100);
+        assert_eq!(r.p50_us, Some(50.0));
+        assert_eq!(r.p99_us, Some(99.0));
+        assert_eq!(r.max_us, Some(100.0));
+        let r = LatencyReport::from_ns(&[7000]);
+        assert_eq!(
+            (r.p50_us, r.p99_us, r.max_us),
+            (Some(7.0), Some(7.0), Some(7.0))
+        );
+        assert_eq!(LatencyReport::from_ns(&[]).p50_us, None);
+    }
+}
