@@ -12,6 +12,7 @@ mod cmd;
 mod launch;
 mod bus_probe;
 mod echo;
+mod balance_eval;
 
 #[derive(Parser)]
 #[command(name = "capstep", version, about = "Omnidirectional capture-step walking (Missura & Behnke)")]
@@ -34,6 +35,8 @@ enum Cmd {
     Push(cmd::PushArgs),
     /// Print each message of a topic as one JSON line.
     Echo(echo::EchoArgs),
+    /// One cycle of the balance law per JSON line on stdin (debugging window).
+    BalanceEval(balance_eval::BalanceEvalArgs),
     /// End-to-end probes of the bus (for tests).
     #[command(subcommand, hide = true)]
     BusProbe(bus_probe::ProbeCmd),
@@ -64,6 +67,7 @@ fn main() -> ExitCode {
         Cmd::Velocity(args) => cmd::cmd(args),
         Cmd::Push(args) => cmd::push(args),
         Cmd::Echo(args) => echo::run(args),
+        Cmd::BalanceEval(args) => balance_eval::run(args),
         Cmd::BusProbe(cmd) => bus_probe::run(cmd),
     };
     match result {
