@@ -61,7 +61,6 @@ use crate::messages::Message;
 pub struct Bus {
     node: Node<ipc::Service>,
     instance: InstanceName,
-    cleaned_up: u64,
 }
 
 impl Bus {
@@ -82,6 +81,8 @@ impl Bus {
             .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
             .create::<ipc::Service>()
             .map_err(|e| node_error(&e))?;
+        // iceoryx2's default config also cleans up on node creation; this call
+        // keeps the guarantee when a config file turns that off.
         let cleanup = node.try_cleanup_dead_nodes();
         if cleanup.cleanups > 0 {
             tracing::info!(node = %node_name, removed = cleanup.cleanups, "removed resources of dead bus nodes");
@@ -95,7 +96,6 @@ impl Bus {
         Ok(Self {
             node,
             instance: instance.clone(),
-            cleaned_up: cleanup.cleanups,
         })
     }
 
@@ -106,11 +106,6 @@ impl Bus {
     /// System-wide identity of this process's node.
     pub fn node_id(&self) -> u128 {
         self.node.id().value()
-    }
-
-    /// Dead nodes whose resources [`Bus::open`] removed.
-    pub fn cleaned_up(&self) -> u64 {
-        self.cleaned_up
     }
 
     /// A publisher of `T` on `capstep/<instance>/<T::TOPIC>`.
