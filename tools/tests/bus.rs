@@ -266,23 +266,41 @@ fn bad_instance_names_and_topics_are_rejected_without_a_panic() {
 fn a_relaunch_after_sigkill_cleans_up_and_works() {
     let inst = instance("kill");
     let name = InstanceName::new(&inst).unwrap();
-    let mut victim = Proc::start(&[
-        "bus-probe",
-        "receive",
-        "--instance",
-        &inst,
-        "--timeout",
-        "20",
-    ]);
-    victim.expect_line("ready");
-    assert!(nodes(&name).unwrap().iter().any(|n| n.alive));
-    victim.child.kill().unwrap(); // SIGKILL: no chance to clean up
-    victim.child.wait().unwrap();
+    // A subscriber of every topic, and a publisher whose samples (variant 4)
+    // a new subscriber would get from the history if the dead were still known.
+    let mut victims = [
+        Proc::start(&[
+            "bus-probe",
+            "receive",
+            "--instance",
+            &inst,
+            "--timeout",
+            "20",
+        ]),
+        Proc::start(&[
+            "bus-probe",
+            "publish",
+            "--instance",
+            &inst,
+            "--variant",
+            "4",
+            "--hold",
+            "20",
+        ]),
+    ];
+    victims[0].expect_line("ready");
+    victims[1].expect_line("published");
+    assert_eq!(nodes(&name).unwrap().iter().filter(|n| n.alive).count(), 2);
+    for v in &mut victims {
+        v.child.kill().unwrap(); // SIGKILL: no chance to clean up
+        v.child.wait().unwrap();
+    }
 
     let rx = receiver(&inst);
     let tx = publisher(&inst, 3);
     let (code, lines) = rx.finish();
     assert_eq!(code, 0);
+    // Exactly the ten samples of the new publisher, nothing of the dead one.
     assert_samples(&lines, 3);
     assert_eq!(tx.finish().0, 0);
     // The relaunched processes removed the dead node's resources on start-up.
@@ -296,7 +314,14 @@ fn sigint_and_sigterm_stop_a_waiting_process_cleanly() {
         let inst = instance(&format!("sig{signal}"));
         let name = InstanceName::new(&inst).unwrap();
         // Blocked in its WaitSet for up to 20 s.
-        let p = Proc::start(&["bus-probe", "receive", "--instance", &inst, "--timeout", "20"]);
+        let p = Proc::start(&[
+            "bus-probe",
+            "receive",
+            "--instance",
+            &inst,
+            "--timeout",
+            "20",
+        ]);
         p.expect_line("ready");
         let t0 = Instant::now();
         let pid = p.child.id().to_string();
@@ -304,7 +329,11 @@ fn sigint_and_sigterm_stop_a_waiting_process_cleanly() {
         assert!(kill.success());
         let (code, lines) = p.finish();
         assert_eq!((code, lines), (0, vec![]), "{signal}");
-        assert!(t0.elapsed() < Duration::from_secs(2), "{signal}: {:?}", t0.elapsed());
+        assert!(
+            t0.elapsed() < Duration::from_secs(2),
+            "{signal}: {:?}",
+            t0.elapsed()
+        );
         // A clean exit leaves no node behind, not even a dead one.
         assert_eq!(nodes(&name).unwrap(), vec![], "{signal}");
     }
