@@ -68,7 +68,10 @@ fn leftovers(inst: &str) -> Vec<String> {
     .unwrap();
     let i = capstep_interfaces::bus::InstanceName::new(inst).unwrap();
     for n in capstep_interfaces::bus::nodes(&i).unwrap() {
-        out.push(format!("node {} (pid {}, alive {})", n.name, n.pid, n.alive));
+        out.push(format!(
+            "node {} (pid {}, alive {})",
+            n.name, n.pid, n.alive
+        ));
     }
     out
 }
@@ -293,5 +296,255 @@ fn the_simulator_starts_after_the_others_printed_ready_and_ends_the_run() {
     assert_eq!(rep["processes"][1]["name"], "simulator");
     assert_eq!(rep["processes"][1]["code"], 0);
     assert_eq!(rep["processes"][1]["stopped_by_launcher"], false);
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+/// Waits until `path` exists (a report being written) or `timeout` passes.
+fn wait_for_file(path: &Path, timeout: Duration) -> bool {
+    let t0 = Instant::now();
+    while t0.elapsed() < timeout {
+        if path.is_file() {
+            return true;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    false
+}
+
+#[test]
+fn a_real_simulator_run_completes_and_leaves_nothing_behind() {
+    let d = dir("sim");
+    let r = d.join("r.json");
+    let inst = instance("sim");
+    let out = launch(
+        &d,
+        "mode = \"realtime\"\nduration = 0.5\ncontrol_hz = 100\nphysics_hz = 500\n\
+         [process.simulator]\nargs = [\"--hold\"]\n[process.simulator.params]\nkp = 400.0\n",
+        // The flag overrides the file's mode.
+        &[
+            "--lockstep",
+            "--instance",
+            &inst,
+            "--report",
+            r.to_str().unwrap(),
+        ],
+    );
+    let (so, se) = (text(&out.stdout), text(&out.stderr));
+    assert_eq!(out.status.code(), Some(0), "{so}\n{se}");
+    assert!(
+        se.contains("[simulator] ") && se.contains("simulator ready"),
+        "{se}"
+    );
+    assert!(
+        !se.contains("\x1b["),
+        "no color codes when not on a TTY: {se}"
+    );
+    assert!(
+        se.contains("run completed; sim time 0.500 s, 50 cycles"),
+        "{se}"
+    );
+    let rep = report(&r);
+    assert_eq!(rep["outcome"], "completed");
+    assert_eq!(rep["launch"]["mode"], "lockstep");
+    assert_eq!(rep["mode"], "lockstep+hold");
+    assert_eq!(rep["fell"], false);
+    assert_eq!(rep["cycles"], 50);
+    assert_eq!(rep["physics_hz"], 500.0);
+    assert!((rep["sim_time"].as_f64().unwrap() - 0.5).abs() < 1e-9);
+    let sim = &rep["processes"][0];
+    assert_eq!(
+        (sim["name"].as_str(), sim["code"].as_i64()),
+        (Some("simulator"), Some(0))
+    );
+    assert!(!alive(sim["pid"].as_u64().unwrap() as u32));
+    assert_eq!(leftovers(&inst), Vec::<String>::new());
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn sigint_stops_a_running_simulator_which_still_reports() {
+    let d = dir("int");
+    let r = d.join("r.json");
+    let inst = instance("int");
+    let f = d.join("launch.toml");
+    std::fs::write(
+        &f,
+        "mode = \"realtime\"\n[process.simulator]\nargs = [\"--hold\"]\n",
+    )
+    .unwrap();
+    let child = Command::new(EXE)
+        .arg("launch")
+        .arg(&f)
+        .args(["--instance", &inst, "--report", r.to_str().unwrap()])
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(1500));
+    // While it runs, the check below does see the instance's services.
+    let during = leftovers(&inst);
+    assert!(
+        during.iter().any(|l| l.contains("/ground_truth")),
+        "{during:?}"
+    );
+    assert!(Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap()
+        .success());
+    let out = child.wait_with_output().unwrap();
+    let se = text(&out.stderr);
+    assert_eq!(out.status.code(), Some(130), "{se}");
+    assert!(wait_for_file(&r, Duration::from_secs(1)));
+    let rep = report(&r);
+    assert_eq!(rep["outcome"], "interrupted");
+    assert_eq!(rep["stopped_by"], "signal", "{rep}");
+    let t = rep["sim_time"].as_f64().unwrap();
+    assert!(t > 0.5 && t < 5.0, "realtime sim time {t} after ~1.5 s");
+    assert_eq!(rep["processes"][0]["stopped_by_launcher"], true);
+    assert!(!alive(rep["processes"][0]["pid"].as_u64().unwrap() as u32));
+    assert_eq!(leftovers(&inst), Vec::<String>::new());
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+/// Starts `capstep node simulator --hold --realtime` on `inst` for `secs`.
+fn held_simulator(inst: &str, secs: &str, report: &Path) -> std::process::Child {
+    Command::new(EXE)
+        .args([
+            "node",
+            "simulator",
+            "--hold",
+            "--realtime",
+            "--duration",
+            secs,
+            "--instance",
+            inst,
+        ])
+        .arg("--report")
+        .arg(report)
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
+/// Runs a `capstep` tool until it succeeds (the simulator may still be
+/// opening its ports) or 5 s pass.
+fn tool_until_ok(args: &[&str]) -> Output {
+    let t0 = Instant::now();
+    loop {
+        let out = Command::new(EXE)
+            .args(args)
+            .stdin(Stdio::null())
+            .output()
+            .unwrap();
+        if out.status.success() || t0.elapsed() > Duration::from_secs(5) {
+            return out;
+        }
+        std::thread::sleep(Duration::from_millis(100));
+    }
+}
+
+#[test]
+fn push_reaches_the_simulator_and_is_in_its_report() {
+    let d = dir("push");
+    let r = d.join("r.json");
+    let inst = instance("push");
+    let sim = held_simulator(&inst, "3", &r);
+    let out = tool_until_ok(&["push", "--impulse", "1,0,0", "--instance", &inst]);
+    let so = text(&out.stdout);
+    assert_eq!(out.status.code(), Some(0), "{so}\n{}", text(&out.stderr));
+    assert!(
+        so.contains("impulse (1, 0, 0) N·s applied on instance"),
+        "{so}"
+    );
+    let sim_out = sim.wait_with_output().unwrap();
+    assert_eq!(sim_out.status.code(), Some(0), "{}", text(&sim_out.stderr));
+    let rep = report(&r);
+    let pushes = rep["pushes"].as_array().unwrap();
+    assert_eq!(pushes.len(), 1, "{rep}");
+    assert_eq!(pushes[0]["impulse"], serde_json::json!([1.0, 0.0, 0.0]));
+    let at = pushes[0]["at"].as_f64().unwrap();
+    assert!(at > 0.0 && at < 3.0, "{at}");
+    // The momentum of the robot changed by the impulse, within 10 %, along x.
+    let dp = pushes[0]["momentum_change"][0].as_f64().unwrap();
+    assert!((dp - 1.0).abs() < 0.1, "momentum change {dp} N·s");
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn cmd_clamps_to_the_balance_limits_and_the_simulator_applies_it() {
+    let d = dir("cmd");
+    let r = d.join("r.json");
+    let inst = instance("cmd");
+    let launch_file = d.join("limits.toml");
+    std::fs::write(
+        &launch_file,
+        "[process.balance.params]\nvx_max = 0.25\nvy_max = 0.1\nvtheta_max = 0.4\n",
+    )
+    .unwrap();
+    let sim = held_simulator(&inst, "2", &r);
+    let out = tool_until_ok(&[
+        "cmd",
+        "--v",
+        "0.5,-0.05,-1",
+        "--instance",
+        &inst,
+        "--launch",
+        launch_file.to_str().unwrap(),
+    ]);
+    let (so, se) = (text(&out.stdout), text(&out.stderr));
+    assert_eq!(out.status.code(), Some(0), "{so}\n{se}");
+    assert!(
+        se.contains("beyond the balance limit vx_max = 0.25 m/s: clamped to 0.25"),
+        "{se}"
+    );
+    assert!(
+        se.contains("vtheta_max = 0.4 rad/s: clamped to -0.4"),
+        "{se}"
+    );
+    assert!(
+        so.contains("V = (0.25, -0.05, -0.4) applied on instance"),
+        "{so}"
+    );
+    let _ = sim.wait_with_output().unwrap();
+    // Bad values: exit 2, nothing sent; no instance needed to find that out.
+    for bad in ["nan,0,0", "0,inf,0", "1,2"] {
+        let out = Command::new(EXE)
+            .args(["cmd", "--v", bad, "--instance", &inst])
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(2), "{bad}");
+        assert!(text(&out.stderr).contains("--v:"), "{}", text(&out.stderr));
+    }
+    let out = Command::new(EXE)
+        .args(["push", "--impulse", "0,0,-inf"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        text(&out.stderr).contains("not finite"),
+        "{}",
+        text(&out.stderr)
+    );
+    // No running instance: exit 2, named.
+    let out = Command::new(EXE)
+        .args([
+            "push",
+            "--impulse",
+            "1,0,0",
+            "--instance",
+            &instance("nobody"),
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        text(&out.stderr).contains("no running instance"),
+        "{}",
+        text(&out.stderr)
+    );
     let _ = std::fs::remove_dir_all(&d);
 }

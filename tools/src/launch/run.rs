@@ -133,8 +133,15 @@ pub fn run(cfg: LaunchConfig, args: LaunchArgs) -> anyhow::Result<ExitCode> {
     report.processes = children.iter().map(Running::record).collect();
     let has_sim = planned.iter().any(|p| p.name == SIMULATOR && p.is_node);
     let (code, outcome) = match &end {
-        End::Interrupted => (INTERRUPTED, "interrupted".to_owned()),
-        End::Failed(why) => (exit::BAD_INPUT, format!("failed: {why}")),
+        // The simulator writes its report when stopped too: keep what it saw.
+        End::Interrupted => {
+            report.sim = SimReport::read(&sim_report).ok();
+            (INTERRUPTED, "interrupted".to_owned())
+        }
+        End::Failed(why) => {
+            report.sim = SimReport::read(&sim_report).ok();
+            (exit::BAD_INPUT, format!("failed: {why}"))
+        }
         End::Completed if !has_sim => (exit::OK, "completed".to_owned()),
         End::Completed => match SimReport::read(&sim_report) {
             Ok(s) => {

@@ -2,6 +2,7 @@
 //! output piped through the console, watch for exits, and stop everything
 //! with SIGTERM, a grace period, then SIGKILL of the whole group.
 
+use std::io::IsTerminal;
 use std::os::unix::process::{CommandExt, ExitStatusExt};
 use std::process::{Child, Command, ExitStatus, Stdio};
 use std::sync::mpsc::Sender;
@@ -78,6 +79,11 @@ pub fn spawn(
     ready: Option<Sender<String>>,
 ) -> std::io::Result<Running> {
     let mut cmd = Command::new(&p.program);
+    if !std::io::stderr().is_terminal() {
+        // Children's logs end up in a file or pipe: no color codes (the
+        // launch file's `env` may still set NO_COLOR otherwise).
+        cmd.env("NO_COLOR", "1");
+    }
     cmd.args(&p.args)
         .envs(&p.env)
         .stdin(Stdio::null())
