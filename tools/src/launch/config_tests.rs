@@ -154,6 +154,9 @@ fn settings() -> RunSettings {
         scenario: None,
         duration: Some(1.5),
         sim_report: PathBuf::from("/tmp/r.json"),
+        nodes: ["simulator", "estimator", "balance", "motion"]
+            .map(String::from)
+            .to_vec(),
     }
 }
 
@@ -170,6 +173,22 @@ fn missing_programs_name_the_program_key() {
     let c = parse("[process.a]\nprogram = [\"./nope/run.sh\", \"x\"]\n").unwrap();
     let e = plan(&c, &settings(), Path::new("/bin/true")).unwrap_err();
     assert_eq!((e.line, e.key.as_str()), (2, "program"), "{e}");
+}
+
+#[test]
+fn unknown_nodes_name_their_table() {
+    let c = parse("[process.simulator]\n\n[process.logger]\nargs = []\n").unwrap();
+    let e = plan(&c, &settings(), Path::new("/x/capstep")).unwrap_err();
+    assert_eq!((e.line, e.key.as_str()), (3, "logger"), "{e}");
+    assert!(e.message.contains("no `node logger`"), "{e}");
+    let c = parse("[process.logger]\nenabled = false\n[process.helper]\nprogram = \"sleep\"\n")
+        .unwrap();
+    assert_eq!(
+        plan(&c, &settings(), Path::new("/x/capstep"))
+            .unwrap()
+            .len(),
+        1
+    );
 }
 
 #[test]

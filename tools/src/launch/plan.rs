@@ -41,6 +41,9 @@ pub struct RunSettings {
     pub duration: Option<f64>,
     /// Where the simulator writes its report.
     pub sim_report: PathBuf,
+    /// The `capstep node` subcommands of this executable; a process without
+    /// `program` must name one. Empty: not checked.
+    pub nodes: Vec<String>,
 }
 
 /// One process, ready to spawn.
@@ -105,6 +108,19 @@ fn plan_one(
     }
     env.extend(p.env.iter().map(|(k, v)| (k.clone(), v.clone())));
 
+    if p.program.is_none() && !run.nodes.is_empty() && !run.nodes.contains(&p.name) {
+        return Err(ConfigError {
+            file: cfg.file.clone(),
+            line: p.line,
+            key: p.name.clone(),
+            message: format!(
+                "[process.{}]: this capstep has no `node {}` (nodes: {}); set `program` or `enabled = false`",
+                p.name,
+                p.name,
+                run.nodes.join(", ")
+            ),
+        });
+    }
     let (program, mut args, is_node) = match &p.program {
         None => (
             exe.to_owned(),

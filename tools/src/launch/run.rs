@@ -30,6 +30,19 @@ fn stopping(stop: &AtomicBool) -> bool {
     stop.load(Ordering::SeqCst) || capstep_interfaces::bus::stop_requested()
 }
 
+/// The subcommands of `capstep node` in this executable.
+fn node_names() -> Vec<String> {
+    use clap::CommandFactory;
+    crate::Cli::command()
+        .find_subcommand("node")
+        .map(|n| {
+            n.get_subcommands()
+                .map(|c| c.get_name().to_owned())
+                .collect()
+        })
+        .unwrap_or_default()
+}
+
 /// How a run ended, before the report is read.
 #[derive(Debug, Clone, PartialEq)]
 enum End {
@@ -67,6 +80,7 @@ pub fn run(cfg: LaunchConfig, args: LaunchArgs) -> anyhow::Result<ExitCode> {
         scenario: args.scenario.clone().or_else(|| cfg.scenario.clone()),
         duration: args.duration.or(cfg.duration),
         sim_report: sim_report.clone(),
+        nodes: node_names(),
     };
     let exe = std::env::current_exe()?;
     let planned = plan(&cfg, &settings, &exe)?;
