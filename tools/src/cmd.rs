@@ -97,12 +97,21 @@ pub fn clamp_velocity(v: [f64; 3], limits: [f64; 3]) -> ([f64; 3], Vec<String>) 
 /// The balance limits (vx_max, vy_max, vtheta_max): those of the launch
 /// file's `[process.balance.params]`, each defaulting to the balance layer's
 /// own default.
+///
+/// A launch file named with `--launch` must be valid; the implicit one
+/// (`./launch.toml` or the built-in one) only warns when it is not.
 fn balance_limits(launch: Option<&std::path::Path>) -> anyhow::Result<[f64; 3]> {
-    let cfg = crate::launch::load(launch)?;
+    let cfg = match crate::launch::load(launch) {
+        Ok(c) => Some(c),
+        Err(e) if launch.is_none() => {
+            eprintln!("capstep cmd: warning: {e}; using the balance layer's default limits");
+            None
+        }
+        Err(e) => return Err(e.into()),
+    };
     let params = cfg
-        .processes
-        .iter()
-        .find(|p| p.name == "balance")
+        .as_ref()
+        .and_then(|c| c.processes.iter().find(|p| p.name == "balance"))
         .and_then(|p| p.params.as_ref());
     let d = capstep_balance::Params::default();
     let get = |k: &str, default: f64| {
