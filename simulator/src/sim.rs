@@ -12,16 +12,11 @@ use crate::noise::{quantize, Rng};
 use crate::world::World;
 use crate::{SimConfig, SimError};
 
-/// The standing pose of `model/robot.urdf` (its header comment): hip_pitch
-/// −0.3, knee 0.6, ankle_pitch −0.3 rad, all other joints 0, both legs:
-/// trunk upright, soles flat, ankles straight below the hips.
+/// The standing pose of the shared robot description
+/// ([`capstep_model::robot::STANDING_LEG`] on both legs): trunk upright,
+/// soles flat, ankles straight below the hips.
 pub fn default_standing() -> Legs {
-    let leg = capstep_interfaces::LegJoints {
-        hip_pitch: -0.3,
-        knee: 0.6,
-        ankle_pitch: -0.3,
-        ..Default::default()
-    };
+    let leg = capstep_model::robot::STANDING_LEG;
     Legs {
         left: leg,
         right: leg,

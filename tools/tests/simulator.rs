@@ -34,7 +34,7 @@ fn held_run_with_pushes_writes_a_truthful_report() {
         "duration = 20.0\n\
          [[push]]\nat = 1.0\nimpulse = [1.0, 0.0, 0.0]\n\
          [[push]]\nat = 2.5\nimpulse = [0.0, -1.0, 0.0]\n\
-         [[push]]\nat = 4.0\nimpulse = [-0.7071, 0.7071, 0.0]\n",
+         [[push]]\nat = 4.0\nimpulse = [-0.6, 0.8, 0.0]\n",
     )
     .unwrap();
     let report = d.join("report.json");
@@ -69,7 +69,7 @@ fn held_run_with_pushes_writes_a_truthful_report() {
     let want = [
         (1.0, [1.0, 0.0, 0.0]),
         (2.5, [0.0, -1.0, 0.0]),
-        (4.0, [-0.7071, 0.7071, 0.0]),
+        (4.0, [-0.6, 0.8, 0.0]),
     ];
     assert_eq!(pushes.len(), want.len());
     for (p, (at, j)) in pushes.iter().zip(want) {
@@ -124,6 +124,72 @@ fn bad_scenario_files_exit_2_naming_file_line_key() {
     let out = simulator(&["--hold", "--scenario", "/nonexistent/scenario.toml"]);
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("/nonexistent/scenario.toml"));
+}
+
+#[test]
+fn two_processes_with_the_same_inputs_agree_bit_for_bit() {
+    let d = dir("determinism");
+    let scenario = d.join("push.toml");
+    std::fs::write(
+        &scenario,
+        "duration = 3.0\n[[push]]\nat = 0.5\nimpulse = [0.4, -0.8, 0.1]\n",
+    )
+    .unwrap();
+    let runs: Vec<Value> = (0..2)
+        .map(|i| {
+            let report = d.join(format!("report{i}.json"));
+            let instance = format!("simtest-det{i}-{}", std::process::id());
+            let out = simulator(&[
+                "--hold",
+                "--instance",
+                &instance,
+                "--scenario",
+                scenario.to_str().unwrap(),
+                "--report",
+                report.to_str().unwrap(),
+            ]);
+            assert_eq!(out.status.code(), Some(0));
+            serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap()
+        })
+        .collect();
+    // serde_json prints floats in their shortest round-trip form: equal text, equal bits.
+    for key in ["pushes", "trunk_drift", "cycles", "fell"] {
+        assert_eq!(runs[0][key].to_string(), runs[1][key].to_string(), "{key}");
+    }
+}
+
+#[test]
+fn sigterm_stops_cleanly_and_writes_the_report() {
+    let d = dir("sigterm");
+    let report = d.join("report.json");
+    let instance = format!("simtest-term-{}", std::process::id());
+    let mut child = Command::new(EXE)
+        .args([
+            "node",
+            "simulator",
+            "--hold",
+            "--realtime",
+            "--instance",
+            &instance,
+        ])
+        .args(["--report", report.to_str().unwrap()])
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .expect("spawn the simulator");
+    std::thread::sleep(std::time::Duration::from_millis(1500));
+    let killed = Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status()
+        .expect("run kill");
+    assert!(killed.success());
+    let status = child.wait().unwrap();
+    assert_eq!(status.code(), Some(0));
+    let r: Value = serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    assert_eq!(r["stopped_by"], "signal");
+    assert_eq!(r["fell"], Value::Bool(false));
+    // Realtime: about 1.5 s of sim time went by before the signal.
+    let t = r["sim_time"].as_f64().unwrap();
+    assert!(t > 0.5 && t < 5.0, "sim_time {t}");
 }
 
 #[test]
