@@ -454,6 +454,18 @@ fn push_reaches_the_simulator_and_is_in_its_report() {
     let inst = instance("push");
     let sim = held_simulator(&inst, "3", &r);
     let out = tool_until_ok(&["push", "--impulse", "1,0,0", "--instance", &inst]);
+    // A launch on an instance in use is refused before anything starts.
+    let m = marker_process(&d);
+    let busy = launch(&d, &m, &["--instance", &inst]);
+    assert_eq!(busy.status.code(), Some(2));
+    let err = text(&busy.stderr);
+    assert!(
+        err.contains(&format!(
+            "instance '{inst}' is in use by capstep/{inst}/simulator"
+        )),
+        "{err}"
+    );
+    assert!(!d.join("started").exists());
     let so = text(&out.stdout);
     assert_eq!(out.status.code(), Some(0), "{so}\n{}", text(&out.stderr));
     assert!(

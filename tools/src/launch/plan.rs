@@ -143,37 +143,36 @@ fn plan_one(
         }
     };
     if is_node {
-        let mut push = |a: &str, v: String| {
+        // A flag and its value, or (value `None`) a switch.
+        let mut push = |a: &str, v: Option<String>| {
             args.push(a.into());
-            if !v.is_empty() {
-                args.push(v.into());
-            }
+            args.extend(v.map(OsString::from));
         };
-        push("--instance", run.instance.clone());
+        push("--instance", Some(run.instance.clone()));
         for f in flags_of(&p.name) {
             match f {
-                Flag::ControlHz => push("--control-hz", run.control_hz.to_string()),
-                Flag::PhysicsHz => push("--physics-hz", run.physics_hz.to_string()),
-                Flag::Mode => push(run.mode.flag(), String::new()),
+                Flag::ControlHz => push("--control-hz", Some(run.control_hz.to_string())),
+                Flag::PhysicsHz => push("--physics-hz", Some(run.physics_hz.to_string())),
+                Flag::Mode => push(run.mode.flag(), None),
                 Flag::ParamsJson => {
                     if let Some(j) = &params {
-                        push("--params-json", j.clone());
+                        push("--params-json", Some(j.clone()));
                     }
                 }
                 Flag::BalanceParamsJson => {
                     let balance = cfg.processes.iter().find(|q| q.name == "balance");
                     if let Some(j) = balance.and_then(|b| b.params.as_ref()) {
-                        push("--balance-params-json", j.to_string());
+                        push("--balance-params-json", Some(j.to_string()));
                     }
                 }
                 Flag::Run => {
                     if let Some(s) = &run.scenario {
-                        push("--scenario", s.display().to_string());
+                        push("--scenario", Some(s.display().to_string()));
                     }
                     if let Some(d) = run.duration {
-                        push("--duration", d.to_string());
+                        push("--duration", Some(d.to_string()));
                     }
-                    push("--report", run.sim_report.display().to_string());
+                    push("--report", Some(run.sim_report.display().to_string()));
                 }
             }
         }

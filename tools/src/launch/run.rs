@@ -108,6 +108,15 @@ pub fn run(cfg: LaunchConfig, args: LaunchArgs) -> anyhow::Result<ExitCode> {
         cfg.control_hz,
         cfg.physics_hz
     ));
+    let log = args.log.clone().or_else(|| cfg.log.clone());
+    if let Some(l) = &log {
+        if !planned.iter().any(|p| p.name == "logger") {
+            console.note(&format!(
+                "log {}: no logger process is enabled in this launch file; nothing will be recorded",
+                l.display()
+            ));
+        }
+    }
     // Stale resources of a previous run of this instance would make the
     // services fail to open (see the bus notes): clean them first.
     match clean_instance(&instance) {
