@@ -1,7 +1,11 @@
-//! One balance cycle (`Balance::step`), on the limit cycle and after a push.
+//! One balance cycle: `Balance::step` (the nominal state cached across
+//! cycles with the same λ and V, as in the running pipeline) and the pure
+//! `controller::cycle` (everything recomputed), for a pushed CoM state while
+//! walking with V = (0.2, 0.05, 0.2).
 
 use std::hint::black_box;
 
+use capstep_balance::controller::cycle;
 use capstep_balance::pendulum_world::nominal_start;
 use capstep_balance::{Balance, BalanceInput, Law, Params};
 use criterion::{criterion_group, criterion_main, Criterion};
@@ -25,6 +29,9 @@ fn bench(c: &mut Criterion) {
         };
         c.bench_function(&format!("balance_cycle/{law:?}"), |bch| {
             bch.iter(|| b.step(black_box(input)))
+        });
+        c.bench_function(&format!("balance_cycle_uncached/{law:?}"), |bch| {
+            bch.iter(|| cycle(black_box(&p), black_box(&input)))
         });
     }
 }

@@ -24,7 +24,10 @@ fn direction_name(i: usize) -> String {
 }
 
 fn main() {
-    let args: Vec<f64> = std::env::args().skip(1).filter_map(|a| a.parse().ok()).collect();
+    let args: Vec<f64> = std::env::args()
+        .skip(1)
+        .filter_map(|a| a.parse().ok())
+        .collect();
     let v = [
         args.first().copied().unwrap_or(0.0),
         args.get(1).copied().unwrap_or(0.0),

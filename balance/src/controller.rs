@@ -82,6 +82,8 @@ pub struct Balance {
     last_end: Option<f64>,
     /// Duration of the previous step, s, once a support exchange was seen.
     prev_duration: Option<f64>,
+    /// The nominal of the last (λ, bounded V): it depends on nothing else.
+    nominal_cache: Option<(f64, [f64; 3], Nominal)>,
 }
 
 impl Balance {
@@ -93,6 +95,7 @@ impl Balance {
             last: None,
             last_end: None,
             prev_duration: None,
+            nominal_cache: None,
         })
     }
 
@@ -109,14 +112,25 @@ impl Balance {
                 self.prev_duration = self.last_end;
             }
         }
-        match cycle_with(&self.params, &input, self.prev_duration) {
+        let cache = &mut self.nominal_cache;
+        let mut nominal_of = |p: &Params, l: f64, v: [f64; 3]| match cache {
+            Some((cl, cv, n)) if *cl == l && *cv == v => *n,
+            _ => {
+                let n = nominal(p, l, v);
+                *cache = Some((l, v, n));
+                n
+            }
+        };
+        match cycle_core(&self.params, &input, self.prev_duration, &mut nominal_of) {
             Some(out) => {
                 self.last = Some(out);
                 self.last_end = input.elapsed.map(|e| e + out.t_used);
                 out
             }
             None => {
-                let held = self.last.unwrap_or_else(|| standing(&self.params, input.lambda));
+                let held = self
+                    .last
+                    .unwrap_or_else(|| standing(&self.params, input.lambda));
                 BalanceOutput {
                     valid: false,
                     ..held
@@ -146,6 +160,13 @@ fn standing(p: &Params, lambda: i8) -> BalanceOutput {
     }
 }
 
+/// `x` bounded to [lo, hi]; unlike `f64::clamp` it never panics (bounds from
+/// an overflowed state may be NaN; the result is then rejected as
+/// non-finite).
+fn clamp(x: f64, lo: f64, hi: f64) -> f64 {
+    x.max(lo).min(hi)
+}
+
 /// V bounded to the configured limits.
 pub fn bound_velocity(p: &Params, v: [f64; 3]) -> [f64; 3] {
     [
@@ -167,6 +188,15 @@ pub fn cycle_with(
     input: &BalanceInput,
     prev_duration: Option<f64>,
 ) -> Option<BalanceOutput> {
+    cycle_core(p, input, prev_duration, &mut nominal)
+}
+
+fn cycle_core(
+    p: &Params,
+    input: &BalanceInput,
+    prev_duration: Option<f64>,
+    nominal_of: &mut dyn FnMut(&Params, f64, [f64; 3]) -> Nominal,
+) -> Option<BalanceOutput> {
     let finite = input.c.iter().chain(&input.v).all(|x| x.is_finite());
     let elapsed_ok = input.elapsed.is_none_or(|e| e.is_finite() && e >= 0.0);
     if !finite || !elapsed_ok || !(input.lambda == 1 || input.lambda == -1) {
@@ -174,7 +204,7 @@ pub fn cycle_with(
     }
     let l = f64::from(input.lambda);
     let v = bound_velocity(p, input.v);
-    let n: Nominal = nominal(p, l, v);
+    let n: Nominal = nominal_of(p, l, v);
     let s = n.s;
     let [cx, cxd, cy, cyd] = input.c;
 
@@ -195,7 +225,11 @@ pub fn cycle_with(
     let zy = l * lat.z;
 
     // Step time used: T, a fallback, and the minimum step time.
-    let fallback = if m.y >= m.s { 0.0 } else { n.t_step - input.elapsed.unwrap_or(0.0) };
+    let fallback = if m.y >= m.s {
+        0.0
+    } else {
+        n.t_step - input.elapsed.unwrap_or(0.0)
+    };
     let mut t_used = lat.t.unwrap_or(fallback).max(0.0);
     if let Some(tr) = t_reach {
         // capstep: step early, when the CoM then moves away from the
@@ -213,7 +247,7 @@ pub fn cycle_with(
     let (yt, yt_dot) = lip::propagate(p.c, cy - zy, cyd, t_used);
     let cy_t = zy + yt;
     let fy = l * (yt_dot * yt_dot / (p.c * p.c) + p.alpha * p.alpha).sqrt();
-    let fy = l * (l * fy).clamp(p.step_y[0] - l * cy_t, p.step_y[1] - l * cy_t);
+    let fy = l * clamp(l * fy, p.step_y[0] - l * cy_t, p.step_y[1] - l * cy_t);
 
     // Sagittal ZMP (22) and step (23), (24) from c'' = c' − z_x.
     let zx = sagittal::zmp(p, cx, cxd, s, t_used);

@@ -72,6 +72,9 @@ fn parse_params(map: Map<String, Value>) -> Result<Params, EvalError> {
     }
 }
 
+/// A key and whether its value has the right type.
+type Check = (&'static str, fn(&Value) -> bool);
+
 /// Finds the top-level key that fails, for a clear message.
 fn top_level_error(value: &Value, e: serde_json::Error) -> EvalError {
     let Some(obj) = value.as_object() else {
@@ -87,10 +90,16 @@ fn top_level_error(value: &Value, e: serde_json::Error) -> EvalError {
             return key_err(k, "missing");
         }
     }
-    let checks: [(&str, fn(&Value) -> bool); 3] = [
-        ("lambda", |v| serde_json::from_value::<i64>(v.clone()).is_ok()),
-        ("com", |v| serde_json::from_value::<[f64; 4]>(v.clone()).is_ok()),
-        ("v", |v| serde_json::from_value::<Option<[f64; 3]>>(v.clone()).is_ok()),
+    let checks: [Check; 3] = [
+        ("lambda", |v| {
+            serde_json::from_value::<i64>(v.clone()).is_ok()
+        }),
+        ("com", |v| {
+            serde_json::from_value::<[f64; 4]>(v.clone()).is_ok()
+        }),
+        ("v", |v| {
+            serde_json::from_value::<Option<[f64; 3]>>(v.clone()).is_ok()
+        }),
     ];
     for (k, ok) in checks {
         if let Some(v) = obj.get(k) {
@@ -165,17 +174,35 @@ mod tests {
     #[test]
     fn errors_name_the_key() {
         let e = eval_line(r#"{"params": {"alpah": 1}, "lambda": 1, "com": [0,0,0,0]}"#);
-        assert!(matches!(e, Err(EvalError::Key { ref key, .. }) if key == "params.alpah"), "{e:?}");
+        assert!(
+            matches!(e, Err(EvalError::Key { ref key, .. }) if key == "params.alpah"),
+            "{e:?}"
+        );
         let e = eval_line(r#"{"params": {"alpha": "x"}, "lambda": 1, "com": [0,0,0,0]}"#);
-        assert!(matches!(e, Err(EvalError::Key { ref key, .. }) if key == "params.alpha"), "{e:?}");
+        assert!(
+            matches!(e, Err(EvalError::Key { ref key, .. }) if key == "params.alpha"),
+            "{e:?}"
+        );
         let e = eval_line(r#"{"params": {"delta": 0.01}, "lambda": 1, "com": [0,0,0,0]}"#);
-        assert!(matches!(e, Err(EvalError::Key { ref key, .. }) if key == "params.delta"), "{e:?}");
+        assert!(
+            matches!(e, Err(EvalError::Key { ref key, .. }) if key == "params.delta"),
+            "{e:?}"
+        );
         let e = eval_line(r#"{"lambda": 0, "com": [0,0,0,0]}"#);
-        assert!(matches!(e, Err(EvalError::Key { ref key, .. }) if key == "lambda"), "{e:?}");
+        assert!(
+            matches!(e, Err(EvalError::Key { ref key, .. }) if key == "lambda"),
+            "{e:?}"
+        );
         let e = eval_line(r#"{"lambda": 1, "com": [0,0,0]}"#);
-        assert!(matches!(e, Err(EvalError::Key { ref key, .. }) if key == "com"), "{e:?}");
+        assert!(
+            matches!(e, Err(EvalError::Key { ref key, .. }) if key == "com"),
+            "{e:?}"
+        );
         let e = eval_line(r#"{"lambda": 1, "com": [0,0,0,0], "x": 1}"#);
-        assert!(matches!(e, Err(EvalError::Key { ref key, .. }) if key == "x"), "{e:?}");
+        assert!(
+            matches!(e, Err(EvalError::Key { ref key, .. }) if key == "x"),
+            "{e:?}"
+        );
         assert!(matches!(eval_line("{"), Err(EvalError::Json(_))));
     }
 }

@@ -35,7 +35,7 @@ pub struct LateralPlan {
 /// the inhibition window |s − y| < `zmp_y_inhibit` (singularity of (16)).
 pub fn zmp_eq16(p: &Params, m: &Mirrored) -> Option<f64> {
     let d = m.s - m.y;
-    if !(d.abs() >= p.zmp_y_inhibit) || d == 0.0 {
+    if d.is_nan() || d.abs() < p.zmp_y_inhibit || d == 0.0 {
         return None;
     }
     let c2 = p.c * p.c;

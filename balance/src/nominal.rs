@@ -45,10 +45,15 @@ pub fn xi_tracking(p: &Params, vy: f64) -> f64 {
     let mut xi = cap;
     for _ in 0..8 {
         let df = 1.0 - vy / (p.c * (xi * xi - p.alpha * p.alpha).sqrt());
-        if !(df > 0.0) {
+        if df.is_nan() || df <= 0.0 {
             break;
         }
-        xi = (xi - f(xi) / df).clamp(p.delta, cap);
+        let next = (xi - f(xi) / df).clamp(p.delta, cap);
+        let done = (next - xi).abs() <= 1e-14 * xi;
+        xi = next;
+        if done {
+            break;
+        }
     }
     xi
 }
@@ -73,7 +78,11 @@ pub fn nominal(p: &Params, lambda: f64, v: [f64; 3]) -> Nominal {
         Law::Capstep => xi_tracking(p, vy),
     };
     // (10) — the "λξ" there is ξ of (14).
-    let sy = if lambda == sgn(vy) { lambda * xi } else { lambda * p.delta };
+    let sy = if lambda == sgn(vy) {
+        lambda * xi
+    } else {
+        lambda * p.delta
+    };
     // (11)
     let sy_dot = lambda * p.c * (sy * sy - p.alpha * p.alpha).max(0.0).sqrt();
     let ratio = vx / p.vx_max;

@@ -14,7 +14,7 @@ use crate::params::{Law, Params};
 pub fn zmp_eq22(p: &Params, cx: f64, cx_dot: f64, s: [f64; 4], t: f64) -> Option<f64> {
     let em = (-p.c * t.max(0.0)).exp();
     let den = 1.0 - em;
-    if !(den > 1e-9) {
+    if den.is_nan() || den <= 1e-9 {
         return None;
     }
     let cp_s = lip::capture_point(p.c, s[0], s[1]);
@@ -39,9 +39,7 @@ pub fn zmp(p: &Params, cx: f64, cx_dot: f64, s: [f64; 4], t: f64) -> f64 {
 pub fn step(p: &Params, xd_t: f64, s: [f64; 4], tau: f64, t_step: f64) -> f64 {
     match p.law {
         Law::Paper => xd_t / p.c * (p.c * tau).tanh(),
-        Law::Capstep => {
-            xd_t / p.c - lip::capture_point(p.c, s[0], s[1]) * (-p.c * t_step).exp()
-        }
+        Law::Capstep => xd_t / p.c - lip::capture_point(p.c, s[0], s[1]) * (-p.c * t_step).exp(),
     }
 }
 

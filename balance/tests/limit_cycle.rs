@@ -97,7 +97,10 @@ fn turning_converges_to_a_two_step_cycle_at_the_commanded_rate() {
             let b = &r[r.len() - 1];
             let t: f64 = r[r.len() - 20..].iter().map(|s| s.duration).sum();
             let rate = (b.foot[2] - a.foot[2]) / t;
-            assert!((rate - v[2]).abs() < 0.03 * v[2].abs(), "{law:?} {v:?}: rate {rate}");
+            assert!(
+                (rate - v[2]).abs() < 0.03 * v[2].abs(),
+                "{law:?} {v:?}: rate {rate}"
+            );
         }
     }
 }

@@ -45,22 +45,24 @@ fn params() -> impl Strategy<Value = Params> {
         (0.0..1.0f64, 0.0..1.0f64, 1e-3..1.0f64, 1e-3..10.0f64),
         (0.0..2.0f64, any::<bool>(), 1e-3..5.0f64),
     )
-        .prop_map(|((c, alpha, kd, ko), (zi, zo, reach, sep), (t_min, paper, t_max))| {
-            let delta = alpha * (1.0 + kd);
-            Params {
-                c,
-                alpha,
-                delta,
-                omega: delta * (1.0 + ko),
-                zmp_y: [-zo * alpha, zi * alpha * 0.99],
-                step_x: [-reach, reach],
-                step_y: [0.0, sep],
-                t_min,
-                t_max,
-                law: if paper { Law::Paper } else { Law::Capstep },
-                ..Params::default()
-            }
-        })
+        .prop_map(
+            |((c, alpha, kd, ko), (zi, zo, reach, sep), (t_min, paper, t_max))| {
+                let delta = alpha * (1.0 + kd);
+                Params {
+                    c,
+                    alpha,
+                    delta,
+                    omega: delta * (1.0 + ko),
+                    zmp_y: [-zo * alpha, zi * alpha * 0.99],
+                    step_x: [-reach, reach],
+                    step_y: [0.0, sep],
+                    t_min,
+                    t_max,
+                    law: if paper { Law::Paper } else { Law::Capstep },
+                    ..Params::default()
+                }
+            },
+        )
 }
 
 fn finite(o: &capstep_balance::BalanceOutput) -> bool {

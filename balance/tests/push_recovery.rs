@@ -59,8 +59,14 @@ fn outward_pushes_are_recovered_laterally_within_one_step() {
             };
             let o = run(&p, &trial);
             // 0 when the lateral ZMP alone restored the exchange speed
-            assert!(o.lateral_steps.is_some_and(|s| s <= 1), "phase {phase} dv {dv}: {o:?}");
-            assert!(o.steps.is_some_and(|s| s <= 2), "phase {phase} dv {dv}: {o:?}");
+            assert!(
+                o.lateral_steps.is_some_and(|s| s <= 1),
+                "phase {phase} dv {dv}: {o:?}"
+            );
+            assert!(
+                o.steps.is_some_and(|s| s <= 2),
+                "phase {phase} dv {dv}: {o:?}"
+            );
         }
     }
 }

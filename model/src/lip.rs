@@ -59,7 +59,7 @@ fn quadratic_roots(a: f64, b: f64, k: f64) -> [Option<f64>; 2] {
         };
     }
     let disc = b * b - 4.0 * a * k;
-    if !(disc >= 0.0) {
+    if disc.is_nan() || disc < 0.0 {
         return [None, None];
     }
     let q = -0.5 * (b + b.signum() * disc.sqrt());
@@ -73,7 +73,7 @@ fn quadratic_roots(a: f64, b: f64, k: f64) -> [Option<f64>; 2] {
 /// Time `t = ln(u) / C` of a root `u`, if it lies in the future (`u ≥ 1`).
 fn time_of_root(c: f64, u: Option<f64>) -> Option<f64> {
     let u = u?;
-    if !(u >= 1.0 - U_EPS) {
+    if u.is_nan() || u < 1.0 - U_EPS {
         return None;
     }
     let t = u.max(1.0).ln() / c;
@@ -96,7 +96,7 @@ fn valid_inputs(vals: &[f64]) -> bool {
 /// First future time `t ≥ 0` at which the CoM reaches position `x`, eq. (4)
 /// with c1, c2 of (6), (7); `None` when it never does.
 pub fn time_to_position(c: f64, x0: f64, v0: f64, x: f64) -> Option<f64> {
-    if !(c > 0.0) || !valid_inputs(&[c, x0, v0, x]) {
+    if !valid_inputs(&[c, x0, v0, x]) || c <= 0.0 {
         return None;
     }
     // c1 u² − 2 x u + c2 = 0
@@ -113,22 +113,29 @@ pub fn time_to_position(c: f64, x0: f64, v0: f64, x: f64) -> Option<f64> {
 /// that e.g. eq. (17) needs: the support exchange is reached moving away from
 /// the support foot.
 pub fn time_to_position_moving(c: f64, x0: f64, v0: f64, x: f64, dir: f64) -> Option<f64> {
-    if !(c > 0.0) || !valid_inputs(&[c, x0, v0, x, dir]) || dir == 0.0 {
+    if !valid_inputs(&[c, x0, v0, x, dir]) || c <= 0.0 || dir == 0.0 {
         return None;
     }
-    let roots = quadratic_roots(c1(c, x0, v0), -2.0 * x, c2(c, x0, v0));
-    earliest(c, roots, |t| {
-        let (_, v) = propagate(c, x0, v0, t);
-        // Tolerance relative to the speed scale for rounding at a touch.
-        let scale = 1e-9 * (v0.abs() + c * (x0.abs() + x.abs()));
-        v * dir.signum() >= -scale
-    })
+    let (k1, k2) = (c1(c, x0, v0), c2(c, x0, v0));
+    let roots = quadratic_roots(k1, -2.0 * x, k2);
+    // Tolerance relative to the speed scale for rounding at a touch.
+    let scale = 1e-9 * (v0.abs() + c * (x0.abs() + x.abs()));
+    roots
+        .into_iter()
+        .flatten()
+        .filter(|&u| {
+            // ẋ at the root u = e^{Ct}: C (c1 u − c2 / u) / 2
+            let v = 0.5 * c * (k1 * u - k2 / u);
+            v * dir.signum() >= -scale
+        })
+        .filter_map(|u| time_of_root(c, Some(u)))
+        .min_by(f64::total_cmp)
 }
 
 /// First future time `t ≥ 0` at which the CoM velocity equals `v`, eq. (5)
 /// with c1, c2 of (6), (7); `None` when it never does.
 pub fn time_to_velocity(c: f64, x0: f64, v0: f64, v: f64) -> Option<f64> {
-    if !(c > 0.0) || !valid_inputs(&[c, x0, v0, v]) {
+    if !valid_inputs(&[c, x0, v0, v]) || c <= 0.0 {
         return None;
     }
     // c1 u² − (2 v / C) u − c2 = 0

@@ -50,7 +50,11 @@ pub fn eval_stream(
 
 pub fn run(_args: BalanceEvalArgs) -> anyhow::Result<ExitCode> {
     let stdin = std::io::stdin();
-    let failed = eval_stream(stdin.lock(), std::io::stdout().lock(), std::io::stderr().lock())?;
+    let failed = eval_stream(
+        stdin.lock(),
+        std::io::stdout().lock(),
+        std::io::stderr().lock(),
+    )?;
     Ok(if failed > 0 {
         ExitCode::from(capstep_interfaces::exit::BAD_INPUT)
     } else {
@@ -81,10 +85,16 @@ mod tests {
         let err = String::from_utf8(err).unwrap();
         assert_eq!(out.lines().count(), 2, "{out}");
         assert!(err.contains("line 2") && err.contains("`com`"), "{err}");
-        assert!(err.contains("line 4") && err.contains("params.sigmaa"), "{err}");
+        assert!(
+            err.contains("line 4") && err.contains("params.sigmaa"),
+            "{err}"
+        );
         for l in out.lines() {
             let v: serde_json::Value = serde_json::from_str(l).unwrap();
-            assert!(v["T"].as_f64().is_some_and(|t| (t - 0.4958).abs() < 1e-3), "{l}");
+            assert!(
+                v["T"].as_f64().is_some_and(|t| (t - 0.4958).abs() < 1e-3),
+                "{l}"
+            );
         }
     }
 }
