@@ -153,6 +153,18 @@ impl MotionCore {
     pub fn step(&mut self, input: &MotionInput) -> MotionOutput {
         let dt = self.dt;
         let c_const = self.balance.params().c;
+        let closed_loop = !self.params.open_loop;
+        // The measured CoM state, when the estimator agrees on the support
+        // leg (it sees an exchange a few cycles after the motion makes it).
+        let measured = input
+            .measured
+            .filter(|m| {
+                closed_loop
+                    && m.valid
+                    && m.lambda == self.lambda
+                    && m.c.iter().all(|v| v.is_finite())
+            })
+            .map(|m| m.c);
         // The balance process's plan counts only if made for our support leg;
         // otherwise (inner loop, balance missing) run the law on our own state.
         let external = input.plan.filter(|p| {
@@ -182,10 +194,16 @@ impl MotionCore {
         };
         self.z = plan.z;
         self.t_rem = plan.t.max(0.0);
-        // F is relative to the CoM at T, eqs. (21), (24).
+        // F is relative to the CoM at T, eqs. (21), (24): predicted from the
+        // measured state when the plan is the balance process's (it planned
+        // from that state), else from the motion pendulum.
         let [zx, zy] = plan.z;
-        let cx = lip::propagate(c_const, self.c[0] - zx, self.c[1], self.t_rem).0 + zx;
-        let cy = lip::propagate(c_const, self.c[2] - zy, self.c[3], self.t_rem).0 + zy;
+        let base = match (external, measured) {
+            (Some(_), Some(m)) if self.params.goal_from_measured => m,
+            _ => self.c,
+        };
+        let cx = lip::propagate(c_const, base[0] - zx, base[1], self.t_rem).0 + zx;
+        let cy = lip::propagate(c_const, base[2] - zy, base[3], self.t_rem).0 + zy;
         self.goal = [cx + plan.f[0], cy + plan.f[1], plan.f_theta];
         // Support exchange within this cycle: at T (paper §VIII: "if the step
         // time T is near zero"), or now on early ground contact.
@@ -216,16 +234,10 @@ impl MotionCore {
             self.t_since += dt;
             self.t_rem = (self.t_rem - dt).max(0.0);
             // Blend in the measured state, eq. (25).
-            let closed_loop = !self.params.open_loop;
-            if let Some(m) = input.measured.filter(|m| {
-                closed_loop
-                    && m.valid
-                    && m.lambda == self.lambda
-                    && m.c.iter().all(|v| v.is_finite())
-            }) {
+            if let Some(m) = measured {
                 let xi = self.params.xi;
                 for i in 0..4 {
-                    self.c[i] = (1.0 - xi) * self.c[i] + xi * m.c[i];
+                    self.c[i] = (1.0 - xi) * self.c[i] + xi * m[i];
                 }
             }
         }

@@ -23,6 +23,9 @@ pub struct MotionParams {
     pub min_contact_phase: f64,
     /// Forward lean of the trunk, rad (positive pitches the trunk forward).
     pub trunk_pitch: f64,
+    /// Place the swing foot relative to the measured CoM predicted to T
+    /// (closed loop), rather than the motion pendulum's.
+    pub goal_from_measured: bool,
     /// Step time assumed until the balance layer's first plan for a new
     /// support leg arrives, s.
     pub fallback_step_time: f64,
@@ -39,6 +42,7 @@ impl Default for MotionParams {
             min_contact_phase: 0.15,
             trunk_pitch: 0.0,
             fallback_step_time: 0.5,
+            goal_from_measured: true,
         }
     }
 }

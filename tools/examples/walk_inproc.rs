@@ -27,9 +27,23 @@ fn main() {
     let mp = MotionParams {
         open_loop: open,
         xi: if open { 0.0 } else { xi },
+        goal_from_measured: std::env::var("GOAL_FROM_MOTION").is_err(),
         ..MotionParams::default()
     };
-    let mut sim = Sim::new(SimConfig::default(), default_standing()).unwrap();
+    let env = |k: &str, d: f64| {
+        std::env::var(k)
+            .ok()
+            .and_then(|s| s.parse().ok())
+            .unwrap_or(d)
+    };
+    let cfg = SimConfig {
+        kp: env("KP", 400.0),
+        kd: env("KD", 4.0),
+        friction: env("MU", 1.0),
+        solver_iterations: env("ITER", 4.0) as usize,
+        ..SimConfig::default()
+    };
+    let mut sim = Sim::new(cfg, default_standing()).unwrap();
     let mut est = Estimator::new(Robot::builtin(), EstParams::default()).unwrap();
     let mut bal = BalanceLayer::new(Balance::new(bp).unwrap());
     let mut mot = MotionCore::new(
@@ -39,6 +53,13 @@ fn main() {
         Robot::builtin(),
     );
     let mut obs = sim.observe();
+    let mut last_steps = 0;
+    let mut err = [0.0f64; 4];
+    let mut nerr = 0.0;
+    let mut tilt_max: f64 = 0.0;
+    let mut slip = [0.0f64; 2];
+    let (mut mismatch, mut inner) = (0u32, 0u32);
+    let mut prev_foot: Option<[[f64; 3]; 2]> = None;
     let n = (secs / sim.period()) as u64;
     for k in 0..n {
         let state = est.step(&obs.sensors);
@@ -62,6 +83,43 @@ fn main() {
             })
             .unwrap();
         let g = obs.truth;
+        let prev_foot_now = Some(g.foot_pos);
+        if out.state.lambda != state.lambda {
+            mismatch += 1;
+        }
+        if out.inner_loop {
+            inner += 1;
+        }
+        if out.state.lambda == state.lambda && g.header.t > 2.0 {
+            for i in 0..4 {
+                err[i] += out.state.c[i] - state.c[i];
+            }
+            nerr += 1.0;
+            let sup = if state.lambda == -1 { 0 } else { 1 };
+            let q = g.foot_quat[sup];
+            tilt_max = tilt_max.max(2.0 * (q[1] * q[1] + q[2] * q[2]).sqrt().asin());
+            if let Some(prev) = prev_foot {
+                slip[0] += g.foot_pos[sup][0] - prev[sup][0];
+                slip[1] += g.foot_pos[sup][1] - prev[sup][1];
+            }
+        }
+        prev_foot = prev_foot_now;
+        if std::env::var("STEPS").is_ok() {
+            if out.state.steps != last_steps {
+                last_steps = out.state.steps;
+                println!(
+                    "t={:.2} step {} λ={} feet L=[{:.3} {:.3}] R=[{:.3} {:.3}] com=[{:.3} {:.3}] vel=[{:.3} {:.3}] c_e=[{:.3} {:.3} {:.3} {:.3}] λe={} F=[{:.3} {:.3}] z=[{:.3} {:.3}] T={:.3}",
+                    g.header.t, out.state.steps, out.state.lambda, g.foot_pos[0][0], g.foot_pos[0][1], g.foot_pos[1][0], g.foot_pos[1][1],
+                    g.com[0], g.com[1], g.com_vel[0], g.com_vel[1], state.c[0], state.c[1], state.c[2], state.c[3], state.lambda,
+                    plan.f[0], plan.f[1], plan.z[0], plan.z[1], plan.t_step
+                );
+            }
+            if g.fallen {
+                println!("FELL at {:.2}", g.header.t);
+                break;
+            }
+            continue;
+        }
         if k % 10 == 0 || g.fallen {
             println!("t={:.2} com=[{:.3} {:.3} {:.3}] trunk_quat=[{:.3} {:.3} {:.3}] ms.l={} st.l={} steps m={} e={} c_m=[{:.3} {:.3}] c_e=[{:.3} {:.3}] ff=[{:.0} {:.0}]",
                 g.header.t, g.com[0], g.com[1], g.com[2], g.trunk_quat[1], g.trunk_quat[2], g.trunk_quat[3], out.state.lambda, state.lambda, out.state.steps, state.steps, out.state.c[0], out.state.c[2], state.c[0], state.c[2], obs.sensors.foot_force[0], obs.sensors.foot_force[1]);
@@ -71,4 +129,8 @@ fn main() {
             break;
         }
     }
+    println!(
+        "mean c_motion - c_measured = [{:.4} {:.4} {:.4} {:.4}], max support-foot tilt {:.3} rad, support-foot slip velocity [{:.4} {:.4}] m/s, λ mismatch {} cycles, inner loop {} cycles, steps {}",
+        err[0] / nerr, err[1] / nerr, err[2] / nerr, err[3] / nerr, tilt_max, slip[0] / (nerr * sim.period()), slip[1] / (nerr * sim.period()), mismatch, inner, last_steps
+    );
 }
