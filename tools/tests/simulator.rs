@@ -90,6 +90,38 @@ fn held_run_with_pushes_writes_a_truthful_report() {
 }
 
 #[test]
+fn a_limp_robot_falls_and_the_run_exits_1() {
+    let d = dir("limp");
+    let report = d.join("report.json");
+    let instance = format!("simtest-limp-{}", std::process::id());
+    let out = simulator(&[
+        "--hold",
+        "--duration",
+        "3",
+        "--instance",
+        &instance,
+        "--params-json",
+        r#"{"kp": 0.0, "kd": 0.0}"#,
+        "--report",
+        report.to_str().unwrap(),
+    ]);
+    assert_eq!(
+        out.status.code(),
+        Some(1),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let r: Value = serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    assert_eq!(r["fell"], Value::Bool(true));
+    let t = r["fall_time"].as_f64().expect("fall_time is a number");
+    assert!(t > 0.0 && t < 3.0, "fall_time {t}");
+    // Unknown parameters are bad input.
+    let out = simulator(&["--hold", "--params-json", r#"{"kq": 1}"#]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("kq"));
+}
+
+#[test]
 fn bad_scenario_files_exit_2_naming_file_line_key() {
     let d = dir("bad");
     let cases = [
