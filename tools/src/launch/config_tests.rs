@@ -154,7 +154,8 @@ fn settings() -> RunSettings {
         scenario: None,
         duration: Some(1.5),
         sim_report: PathBuf::from("/tmp/r.json"),
-        nodes: ["simulator", "estimator", "balance", "motion"]
+        log: None,
+        nodes: ["simulator", "estimator", "balance", "motion", "logger"]
             .map(String::from)
             .to_vec(),
     }
@@ -177,11 +178,11 @@ fn missing_programs_name_the_program_key() {
 
 #[test]
 fn unknown_nodes_name_their_table() {
-    let c = parse("[process.simulator]\n\n[process.logger]\nargs = []\n").unwrap();
+    let c = parse("[process.simulator]\n\n[process.recorder]\nargs = []\n").unwrap();
     let e = plan(&c, &settings(), Path::new("/x/capstep")).unwrap_err();
-    assert_eq!((e.line, e.key.as_str()), (3, "logger"), "{e}");
-    assert!(e.message.contains("no `node logger`"), "{e}");
-    let c = parse("[process.logger]\nenabled = false\n[process.helper]\nprogram = \"sleep\"\n")
+    assert_eq!((e.line, e.key.as_str()), (3, "recorder"), "{e}");
+    assert!(e.message.contains("no `node recorder`"), "{e}");
+    let c = parse("[process.recorder]\nenabled = false\n[process.helper]\nprogram = \"sleep\"\n")
         .unwrap();
     assert_eq!(
         plan(&c, &settings(), Path::new("/x/capstep"))
@@ -247,6 +248,26 @@ fn nodes_get_only_the_flags_they_accept() {
 }
 
 #[test]
+fn the_logger_runs_only_with_a_log_file_and_records_every_layers_params() {
+    let c = parse("[process.logger]\n[process.motion.params]\nxi = 0.5\n[process.simulator]\n")
+        .unwrap();
+    let p = plan(&c, &settings(), Path::new("/x/capstep")).unwrap();
+    assert!(p.iter().all(|q| q.name != "logger"));
+    let mut s = settings();
+    s.log = Some(PathBuf::from("/tmp/run.mcap"));
+    s.scenario = Some(PathBuf::from("/s/push.toml"));
+    let p = plan(&c, &s, Path::new("/x/capstep")).unwrap();
+    assert_eq!(p[0].name, "logger");
+    assert!(p[0].wait_ready);
+    assert_eq!(
+        p[0].display(),
+        "/x/capstep node logger --instance t1 --control-hz 100 --physics-hz 1000 --lockstep \
+         --log /tmp/run.mcap --launch-file t/launch.toml --scenario /s/push.toml \
+         --params motion={\"xi\":0.5}"
+    );
+}
+
+#[test]
 fn the_built_in_launch_file_parses() {
     // Resolved against a directory holding the scenario it names.
     let d = tmpdir("embedded");
@@ -256,7 +277,10 @@ fn the_built_in_launch_file_parses() {
     assert_eq!(c.mode, Mode::Realtime);
     assert_eq!(c.scenario, Some(d.join("scenarios/paper-fig5.toml")));
     let enabled: Vec<_> = c.enabled().map(|p| p.name.as_str()).collect();
-    assert_eq!(enabled, ["simulator", "estimator", "balance", "motion"]);
+    assert_eq!(
+        enabled,
+        ["simulator", "estimator", "balance", "motion", "logger"]
+    );
     let bal = c.processes.iter().find(|p| p.name == "balance").unwrap();
     let j = bal.params.as_ref().unwrap();
     assert_eq!(

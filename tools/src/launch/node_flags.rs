@@ -1,5 +1,6 @@
 //! Which of the launcher's standard flags each `capstep node <name>`
-//! accepts. Every node gets `--instance`; the rest only where the node's
+//! accepts. The logger (`LOGGER`) is started only when the run has a log
+//! file (`log` or `--log`). Every node gets `--instance`; the rest only where the node's
 //! command line has them, so that clap does not reject an unknown flag. A
 //! node not listed here gets `--instance` and `--params-json`. Every value
 //! is also in the child's environment (`CAPSTEP_*`, see `plan`).
@@ -20,9 +21,15 @@ pub enum Flag {
     BalanceParamsJson,
     /// `--scenario`, `--duration`, `--report`: the run itself.
     Run,
+    /// `--log FILE.mcap --launch-file F [--scenario S]` and `--params
+    /// LAYER=JSON` per process with params: what the logger records.
+    Log,
 }
 
 use Flag::*;
+
+/// Name of the process that records the run to MCAP.
+pub const LOGGER: &str = "logger";
 
 /// The flags of node `name`, besides `--instance`.
 pub fn flags_of(name: &str) -> &'static [Flag] {
@@ -30,6 +37,7 @@ pub fn flags_of(name: &str) -> &'static [Flag] {
         "simulator" => &[ControlHz, PhysicsHz, Mode, ParamsJson, Run],
         "motion" => &[ControlHz, ParamsJson, BalanceParamsJson],
         "estimator" => &[ParamsJson],
+        "logger" => &[ControlHz, PhysicsHz, Mode, Log],
         _ => &[ParamsJson],
     }
 }

@@ -25,7 +25,7 @@ use std::path::{Path, PathBuf};
 use capstep_interfaces::config::ConfigError;
 
 use super::config::{LaunchConfig, Mode, ProcessSpec};
-use super::node_flags::{flags_of, Flag};
+use super::node_flags::{flags_of, Flag, LOGGER};
 
 /// Name of the process that owns the clock and ends the run.
 pub const SIMULATOR: &str = "simulator";
@@ -41,6 +41,8 @@ pub struct RunSettings {
     pub duration: Option<f64>,
     /// Where the simulator writes its report.
     pub sim_report: PathBuf,
+    /// MCAP log of the run; without one the logger is not started.
+    pub log: Option<PathBuf>,
     /// The `capstep node` subcommands of this executable; a process without
     /// `program` must name one. Empty: not checked.
     pub nodes: Vec<String>,
@@ -81,6 +83,9 @@ pub fn plan(
 ) -> Result<Vec<Planned>, ConfigError> {
     let mut out = Vec::new();
     for p in cfg.enabled() {
+        if p.name == LOGGER && run.log.is_none() {
+            continue;
+        }
         out.push(plan_one(cfg, run, exe, p)?);
     }
     out.sort_by_key(|p| p.name == SIMULATOR);
@@ -163,6 +168,20 @@ fn plan_one(
                     let balance = cfg.processes.iter().find(|q| q.name == "balance");
                     if let Some(j) = balance.and_then(|b| b.params.as_ref()) {
                         push("--balance-params-json", Some(j.to_string()));
+                    }
+                }
+                Flag::Log => {
+                    if let Some(l) = &run.log {
+                        push("--log", Some(l.display().to_string()));
+                    }
+                    push("--launch-file", Some(cfg.file.clone()));
+                    if let Some(s) = &run.scenario {
+                        push("--scenario", Some(s.display().to_string()));
+                    }
+                    for q in cfg.enabled() {
+                        if let Some(j) = &q.params {
+                            push("--params", Some(format!("{}={j}", q.name)));
+                        }
                     }
                 }
                 Flag::Run => {

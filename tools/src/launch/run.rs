@@ -10,6 +10,7 @@ use capstep_interfaces::exit;
 
 use super::cleanup::{clean_instance, describe_node};
 use super::config::{LaunchConfig, Mode};
+use super::node_flags::LOGGER;
 use super::output::Console;
 use super::plan::{plan, Planned, RunSettings, SIMULATOR};
 use super::report::{LaunchInfo, LaunchReport, SimReport};
@@ -80,6 +81,7 @@ pub fn run(cfg: LaunchConfig, args: LaunchArgs) -> anyhow::Result<ExitCode> {
         scenario: args.scenario.clone().or_else(|| cfg.scenario.clone()),
         duration: args.duration.or(cfg.duration),
         sim_report: sim_report.clone(),
+        log: args.log.clone().or_else(|| cfg.log.clone()),
         nodes: node_names(),
     };
     let exe = std::env::current_exe()?;
@@ -108,9 +110,8 @@ pub fn run(cfg: LaunchConfig, args: LaunchArgs) -> anyhow::Result<ExitCode> {
         cfg.control_hz,
         cfg.physics_hz
     ));
-    let log = args.log.clone().or_else(|| cfg.log.clone());
-    if let Some(l) = &log {
-        if !planned.iter().any(|p| p.name == "logger") {
+    if let Some(l) = &settings.log {
+        if !planned.iter().any(|p| p.name == LOGGER) {
             console.note(&format!(
                 "log {}: no logger process is enabled in this launch file; nothing will be recorded",
                 l.display()
