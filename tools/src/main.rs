@@ -10,6 +10,7 @@ use clap::{Parser, Subcommand};
 // Subcommand modules: one file each.
 mod cmd;
 mod launch;
+mod logger;
 mod bus_probe;
 mod echo;
 mod balance_eval;
@@ -46,6 +47,8 @@ enum Cmd {
 enum NodeCmd {
     /// The rapier3d simulator: publishes Sensors, Command, Push, GroundTruth; applies JointTargets.
     Simulator(capstep_simulator::node::Args),
+    /// The logger: every message of every topic to an MCAP file.
+    Logger(logger::Args),
 }
 
 fn main() -> ExitCode {
@@ -62,6 +65,7 @@ fn main() -> ExitCode {
             NodeCmd::Simulator(args) => {
                 capstep_simulator::node::run(args).map_err(anyhow::Error::from)
             }
+            NodeCmd::Logger(args) => logger::run(args).map(|()| ExitCode::SUCCESS),
         },
         Cmd::Launch(args) => launch::main(args),
         Cmd::Velocity(args) => cmd::cmd(args),

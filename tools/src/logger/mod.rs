@@ -1,0 +1,246 @@
+//! `capstep node logger`: subscribes to every topic of an instance and writes
+//! each message of every cycle to an MCAP file, with log time = sim time,
+//! plus the Foxglove viewer topics (`/tf`, `/markers`).
+//!
+//! # Nothing dropped in lockstep
+//! The bus gives every cycle topic a subscriber buffer of 512 samples
+//! ([`capstep_interfaces::bus::TopicOptions::CYCLE`]): 5.12 s of cycles at
+//! 100 Hz. The logger writes a cycle (10 messages + 2 viewer messages) in tens
+//! of µs while the pipeline needs milliseconds per lockstep cycle, so the
+//! buffer only has to absorb hiccups (a chunk's zstd compression, the page
+//! cache); a logger more than 512 cycles behind would lose the oldest samples
+//! (safe overflow never blocks a publisher). Losses are not silent: every
+//! topic's cycle numbers are checked for gaps and the gaps are reported as
+//! `dropped`, in the file (`capstep.counts`) and on stdout at exit. The
+//! launcher starts the logger and waits for its `ready` line before it
+//! starts the simulator, so cycle 0 is logged too. On SIGINT/SIGTERM the
+//! logger drains what its subscribers still hold, then finalizes the file.
+
+pub mod foxglove;
+pub mod meta;
+pub mod schema;
+pub mod writer;
+
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+use std::time::Duration;
+
+use anyhow::Context;
+use capstep_interfaces::bus::{Bus, InstanceName, Wake, DEFAULT_INSTANCE};
+use capstep_interfaces::{
+    Command, CommandRequest, GroundTruth, JointTargets, MotionState, Push, PushRequest, Sensors,
+    State, StepPlan,
+};
+use capstep_model::robot::Robot;
+
+use meta::RunFacts;
+use writer::LogWriter;
+
+/// Command line of `capstep node logger`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct Args {
+    /// Bus instance (service-name prefix).
+    #[arg(long, default_value = DEFAULT_INSTANCE)]
+    pub instance: String,
+    /// The MCAP file to write.
+    #[arg(long, value_name = "FILE.mcap")]
+    pub log: PathBuf,
+    /// The launch file of the run (recorded, and each layer's params taken
+    /// from it); `<embedded>/launch.toml` names the built-in one.
+    #[arg(long, value_name = "FILE")]
+    pub launch_file: Option<PathBuf>,
+    /// The scenario file of the run (recorded).
+    #[arg(long, value_name = "FILE")]
+    pub scenario: Option<PathBuf>,
+    /// A layer's parameters as run, `LAYER=JSON` (estimator, balance, motion,
+    /// simulator); overrides the launch file's. Repeatable.
+    #[arg(long = "params", value_name = "LAYER=JSON", value_parser = meta::parse_layer_params)]
+    pub params: Vec<(String, String)>,
+    /// Control rate of the run, Hz (recorded; replay --verify motion uses it).
+    #[arg(long, default_value_t = 100.0)]
+    pub control_hz: f64,
+    /// Physics rate of the run, Hz (recorded).
+    #[arg(long, default_value_t = 1000.0)]
+    pub physics_hz: f64,
+    /// The run is in lockstep (recorded).
+    #[arg(long, conflicts_with = "realtime")]
+    pub lockstep: bool,
+    /// The run is in realtime (recorded).
+    #[arg(long)]
+    pub realtime: bool,
+    /// Gravity for the capture-point marker, m/s².
+    #[arg(long, default_value_t = 9.81)]
+    pub gravity: f64,
+}
+
+/// One cycle's messages the viewer topics are made of.
+#[derive(Default)]
+struct Partial {
+    sensors: Option<Sensors>,
+    truth: Option<GroundTruth>,
+    plan: Option<StepPlan>,
+    tf_done: bool,
+}
+
+/// Builds `/tf` as soon as Sensors[k] and GroundTruth[k] are in, `/markers`
+/// once StepPlan[k] is in too, or without the plan once a later cycle's
+/// ground truth shows it is not coming.
+struct Viewer {
+    robot: Robot,
+    gravity: f64,
+    pending: BTreeMap<u64, Partial>,
+}
+
+impl Viewer {
+    fn update(&mut self, log: &mut LogWriter, flush_all: bool) -> anyhow::Result<()> {
+        let newest_truth = self
+            .pending
+            .iter()
+            .rev()
+            .find(|(_, p)| p.truth.is_some())
+            .map(|(k, _)| *k);
+        let mut done = Vec::new();
+        for (k, p) in self.pending.iter_mut() {
+            let Some(truth) = p.truth else { continue };
+            if !p.tf_done {
+                if let Some(s) = &p.sensors {
+                    let v = foxglove::frame_transforms(&self.robot, s, &truth);
+                    log.viewer(foxglove::TF_TOPIC, *k, truth.header.t, &v)?;
+                    p.tf_done = true;
+                }
+            }
+            let later = newest_truth.is_some_and(|n| n > *k + 1);
+            if p.plan.is_some() || later || flush_all {
+                let v = foxglove::scene_update(
+                    &truth,
+                    p.plan.as_ref(),
+                    self.robot.foot(),
+                    self.gravity,
+                );
+                log.viewer(foxglove::MARKERS_TOPIC, *k, truth.header.t, &v)?;
+                done.push(*k);
+            }
+        }
+        for k in done {
+            self.pending.remove(&k);
+        }
+        // Cycles whose ground truth never came (logger started late).
+        while self.pending.len() > 64 {
+            self.pending.pop_first();
+        }
+        Ok(())
+    }
+}
+
+/// Runs the logger until SIGINT/SIGTERM; prints the counts as one JSON line
+/// `{"log": {...}}` on stdout at exit.
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let mut facts = RunFacts {
+        instance: args.instance.clone(),
+        mode: if args.realtime {
+            "realtime"
+        } else if args.lockstep {
+            "lockstep"
+        } else {
+            "unknown"
+        }
+        .to_owned(),
+        control_hz: args.control_hz,
+        physics_hz: args.physics_hz,
+        ..RunFacts::default()
+    };
+    facts.params.extend(args.params.iter().cloned());
+    facts.load_files(args.launch_file.as_deref(), args.scenario.as_deref())?;
+    let instance = InstanceName::new(&args.instance)?;
+    let bus = Bus::open(&instance, "logger")?;
+    let sensors = bus.subscriber::<Sensors>()?;
+    let command = bus.subscriber::<Command>()?;
+    let push = bus.subscriber::<Push>()?;
+    let truth = bus.subscriber::<GroundTruth>()?;
+    let state = bus.subscriber::<State>()?;
+    let plan = bus.subscriber::<StepPlan>()?;
+    let targets = bus.subscriber::<JointTargets>()?;
+    let motion = bus.subscriber::<MotionState>()?;
+    let cmd_req = bus.subscriber::<CommandRequest>()?;
+    let push_req = bus.subscriber::<PushRequest>()?;
+    let ws = bus.waitset()?;
+    let waiter = ws.waiter(&[
+        &sensors, &command, &push, &truth, &state, &plan, &targets, &motion, &cmd_req, &push_req,
+    ])?;
+    let mut log = LogWriter::create(&args.log, &facts.records())?;
+    let mut viewer = Viewer {
+        robot: Robot::builtin(),
+        gravity: args.gravity,
+        pending: BTreeMap::new(),
+    };
+    println!("ready");
+    tracing::info!(instance = %instance.as_str(), log = %args.log.display(), "logger ready");
+
+    let mut drain = |log: &mut LogWriter, flush_all: bool| -> anyhow::Result<()> {
+        // Cycle order; each subscriber drained completely.
+        while let Some(m) = sensors.try_recv()? {
+            log.cycle(&m)?;
+            viewer.pending.entry(m.header.k).or_default().sensors = Some(m);
+        }
+        while let Some(m) = command.try_recv()? {
+            log.cycle(&m)?;
+        }
+        while let Some(m) = push.try_recv()? {
+            log.cycle(&m)?;
+        }
+        while let Some(m) = truth.try_recv()? {
+            log.cycle(&m)?;
+            viewer.pending.entry(m.header.k).or_default().truth = Some(m);
+        }
+        while let Some(m) = state.try_recv()? {
+            log.cycle(&m)?;
+        }
+        while let Some(m) = plan.try_recv()? {
+            log.cycle(&m)?;
+            viewer.pending.entry(m.header.k).or_default().plan = Some(m);
+        }
+        while let Some(m) = targets.try_recv()? {
+            log.cycle(&m)?;
+        }
+        while let Some(m) = motion.try_recv()? {
+            log.cycle(&m)?;
+        }
+        while let Some(m) = cmd_req.try_recv()? {
+            log.request(&m)?;
+        }
+        while let Some(m) = push_req.try_recv()? {
+            log.request(&m)?;
+        }
+        viewer.update(log, flush_all)
+    };
+
+    loop {
+        drain(&mut log, false)?;
+        log.flush_if_due()?;
+        if bus.should_stop() {
+            break;
+        }
+        let timeout = log.until_flush().max(Duration::from_millis(1));
+        if waiter.wait(timeout)? == Wake::Stop {
+            break;
+        }
+    }
+    // What the subscribers still hold belongs to the run.
+    drain(&mut log, true)?;
+    let stats = log.stats().clone();
+    let counts = log.finish().context("finalize the log")?;
+    for (topic, s) in &stats {
+        if s.dropped > 0 || s.nonfinite > 0 {
+            tracing::warn!(topic = %topic, dropped = s.dropped, nonfinite = s.nonfinite, "log is incomplete");
+        }
+    }
+    tracing::info!(
+        path = %counts.path,
+        cycles = counts.cycles,
+        messages = counts.messages,
+        dropped = counts.dropped,
+        "log written"
+    );
+    println!("{}", serde_json::json!({ "log": counts }));
+    Ok(())
+}
