@@ -14,7 +14,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
-use capstep_interfaces::bus::{Bus, BusError, InstanceName, Wake};
+use capstep_interfaces::bus::{Bus, BusError, InstanceName, Publisher, Subscriber, Waiter, Wake};
 use capstep_interfaces::config::ConfigError;
 use capstep_interfaces::scenario::Scenario;
 use capstep_interfaces::{
@@ -142,15 +142,17 @@ pub fn run(args: Args) -> Result<ExitCode, NodeError> {
     let instance = InstanceName::new(&args.instance)?;
 
     let bus = Bus::open(&instance, "simulator")?;
-    let sensors_pub = bus.publisher::<Sensors>()?;
-    let command_pub = bus.publisher::<Command>()?;
-    let push_pub = bus.publisher::<Push>()?;
-    let truth_pub = bus.publisher::<GroundTruth>()?;
-    let targets_sub = bus.subscriber::<JointTargets>()?;
-    let cmd_sub = bus.subscriber::<CommandRequest>()?;
-    let push_sub = bus.subscriber::<PushRequest>()?;
+    let ports = Ports {
+        sensors: bus.publisher()?,
+        command: bus.publisher()?,
+        push: bus.publisher()?,
+        truth: bus.publisher()?,
+        targets: bus.subscriber()?,
+        command_requests: bus.subscriber()?,
+        push_requests: bus.subscriber()?,
+    };
     let ws = bus.waitset()?;
-    let waiter = ws.waiter(&[&targets_sub])?;
+    let waiter = ws.waiter(&[&ports.targets])?;
 
     let mode = match (args.realtime, args.hold) {
         (false, false) => "lockstep",
@@ -160,165 +162,50 @@ pub fn run(args: Args) -> Result<ExitCode, NodeError> {
     };
     tracing::info!(instance = %instance.as_str(), mode, duration, "simulator ready");
 
-    let period = sim.period();
-    let mut schedule = Schedule::new(scenario);
-    let mut pushes_applied = 0u32;
-    let mut last = CycleInput {
-        q: sim.standing(),
-        ..Default::default()
+    let timing = Timing {
+        realtime: args.realtime,
+        hold: args.hold,
+        stop_on_fall: args.stop_on_fall,
+        duration,
+        target_timeout,
+        startup_timeout,
+        t0: Instant::now(),
     };
-    let mut latency_ns = Vec::new();
-    let mut missed = 0u64;
-    let mut bad_targets = 0u64;
-    let mut fall_time = None;
-    let mut drift: f64 = 0.0;
-    let mut obs = sim.observe();
-    let start_xy = [obs.truth.trunk_pos[0], obs.truth.trunk_pos[1]];
-    let t0 = Instant::now();
-    let mut failure = None;
-    let stopped_by;
+    let mut schedule = Schedule::new(scenario);
+    let mut tally = Tally::default();
+    // Whatever ends the loop, the report is written.
+    let outcome = cycles(
+        &mut sim,
+        &mut schedule,
+        &ports,
+        &waiter,
+        &bus,
+        &timing,
+        &mut tally,
+    );
+    let stopped_by = match &outcome {
+        Ok(why) => why,
+        Err(NodeError::TargetsTimeout { .. }) => "timeout",
+        Err(_) => "error",
+    };
 
-    loop {
-        let k = sim.k();
-        let t = sim.time();
-        if args.realtime {
-            // Absolute deadlines: cycle k is published at t₀ + k·T, no drift.
-            let due = t0 + Duration::from_secs_f64(t);
-            if let Some(wait) = due.checked_duration_since(Instant::now()) {
-                std::thread::sleep(wait);
-            }
-        }
-        while let Some(r) = push_sub.try_recv()? {
-            schedule.request_push(r.impulse);
-        }
-        if let Some(r) = cmd_sub.latest()? {
-            schedule.request_command(t, r.v);
-        }
-        let push = schedule.take_push(t, period);
-        if push.is_some() {
-            pushes_applied += 1;
-        }
-        let stamp = monotonic_ns();
-        obs.sensors.header.stamp_ns = stamp;
-        obs.truth.header.stamp_ns = stamp;
-        let header = obs.sensors.header;
-        sensors_pub.publish(&obs.sensors)?;
-        command_pub.publish(&Command {
-            header,
-            v: schedule.command(t),
-        })?;
-        push_pub.publish(&Push {
-            header,
-            impulse: push.unwrap_or([0.0; 3]),
-            active: push.is_some(),
-            count: pushes_applied,
-        })?;
-        truth_pub.publish(&obs.truth)?;
-        drift = drift.max(
-            ((obs.truth.trunk_pos[0] - start_xy[0]).powi(2)
-                + (obs.truth.trunk_pos[1] - start_xy[1]).powi(2))
-            .sqrt(),
-        );
-        if obs.truth.fallen && fall_time.is_none() {
-            fall_time = Some(t);
-            tracing::warn!(t, "the robot fell");
-        }
-        if bus.should_stop() {
-            stopped_by = "signal";
-            break;
-        }
-        if t + 0.5 * period >= duration {
-            stopped_by = "duration";
-            break;
-        }
-        if args.stop_on_fall && fall_time.is_some() {
-            stopped_by = "fell";
-            break;
-        }
-
-        let mut input = last;
-        if !args.hold {
-            let got = if args.realtime {
-                let deadline = t0 + Duration::from_secs_f64(t + period);
-                let mut got = None;
-                let wake = waiter.wait_until(deadline, || {
-                    got = targets_sub.take_cycle(k)?;
-                    Ok(got.is_some())
-                })?;
-                if wake == Wake::Stop {
-                    stopped_by = "signal";
-                    break;
-                }
-                if got.is_none() {
-                    missed += 1;
-                }
-                got
-            } else {
-                let timeout = if k == 0 {
-                    startup_timeout
-                } else {
-                    target_timeout
-                };
-                match waiter.recv_cycle(&targets_sub, k, timeout)? {
-                    Some(g) => Some(g),
-                    None if bus.should_stop() => {
-                        stopped_by = "signal";
-                        break;
-                    }
-                    None => {
-                        failure = Some(NodeError::TargetsTimeout {
-                            k,
-                            timeout: timeout.as_secs_f64(),
-                        });
-                        stopped_by = "timeout";
-                        break;
-                    }
-                }
-            };
-            if let Some(jt) = got {
-                latency_ns.push(monotonic_ns().saturating_sub(jt.header.stamp_ns));
-                input.q = jt.q;
-                input.qd = jt.qd;
-            }
-        }
-        input.push = push;
-        obs = match sim.step(&input) {
-            Ok(o) => {
-                last = CycleInput {
-                    push: None,
-                    ..input
-                };
-                o
-            }
-            Err(SimError::BadTargets(bad_k)) => {
-                bad_targets += 1;
-                tracing::warn!(
-                    k = bad_k,
-                    "non-finite joint targets rejected; holding the previous ones"
-                );
-                sim.step(&CycleInput { push, ..last })?
-            }
-            Err(e) => return Err(e.into()),
-        };
-    }
-
-    let wall = t0.elapsed().as_secs_f64();
+    let wall = timing.t0.elapsed().as_secs_f64();
     let report = Report {
         instance: instance.as_str().to_owned(),
         mode: mode.to_owned(),
         scenario: args.scenario.as_ref().map(|p| p.display().to_string()),
         physics_hz: args.physics_hz,
         control_hz: args.control_hz,
-        fell: fall_time.is_some(),
-        fall_time,
+        fell: tally.fall_time.is_some(),
+        fall_time: tally.fall_time,
         sim_time: sim.time(),
         cycles: sim.k(),
         wall_time: wall,
         sim_speed: if wall > 0.0 { sim.time() / wall } else { 0.0 },
-        missed_deadlines: missed,
-        bad_targets,
-        trunk_drift: drift,
-        latency: LatencyReport::from_ns(&latency_ns),
+        missed_deadlines: tally.missed,
+        bad_targets: tally.bad_targets,
+        trunk_drift: tally.drift,
+        latency: LatencyReport::from_ns(&tally.latency_ns),
         pushes: sim.pushes().iter().map(PushReport::from).collect(),
         stopped_by: stopped_by.to_owned(),
     };
@@ -340,12 +227,181 @@ pub fn run(args: Args) -> Result<ExitCode, NodeError> {
             reason: e.to_string(),
         })?;
     }
-    if let Some(f) = failure {
-        return Err(f);
-    }
+    outcome?;
     Ok(ExitCode::from(if report.fell {
         exit::FAILED
     } else {
         exit::OK
     }))
+}
+
+/// The simulator's bus ports.
+struct Ports {
+    sensors: Publisher<Sensors>,
+    command: Publisher<Command>,
+    push: Publisher<Push>,
+    truth: Publisher<GroundTruth>,
+    targets: Subscriber<JointTargets>,
+    command_requests: Subscriber<CommandRequest>,
+    push_requests: Subscriber<PushRequest>,
+}
+
+/// How the loop is paced and when it ends.
+struct Timing {
+    realtime: bool,
+    hold: bool,
+    stop_on_fall: bool,
+    /// Run length, s.
+    duration: f64,
+    target_timeout: Duration,
+    startup_timeout: Duration,
+    /// Wall-clock start: cycle k is due at t₀ + k·T (realtime).
+    t0: Instant,
+}
+
+/// What the report counts.
+#[derive(Default)]
+struct Tally {
+    pushes_applied: u32,
+    latency_ns: Vec<u64>,
+    missed: u64,
+    bad_targets: u64,
+    fall_time: Option<f64>,
+    /// Largest horizontal trunk distance from the start, m.
+    drift: f64,
+}
+
+/// Runs cycles until the duration, a stop request or (with `stop_on_fall`) a
+/// fall; returns why it stopped.
+fn cycles(
+    sim: &mut Sim,
+    schedule: &mut Schedule,
+    ports: &Ports,
+    waiter: &Waiter<'_>,
+    bus: &Bus,
+    timing: &Timing,
+    tally: &mut Tally,
+) -> Result<&'static str, NodeError> {
+    let period = sim.period();
+    let mut last = CycleInput {
+        q: sim.standing(),
+        ..Default::default()
+    };
+    let mut obs = sim.observe();
+    let start = obs.truth.trunk_pos;
+    loop {
+        let k = sim.k();
+        let t = sim.time();
+        if timing.realtime {
+            // Absolute deadlines: cycle k is published at t₀ + k·T, no drift.
+            let due = timing.t0 + Duration::from_secs_f64(t);
+            if let Some(wait) = due.checked_duration_since(Instant::now()) {
+                std::thread::sleep(wait);
+            }
+        }
+        while let Some(r) = ports.push_requests.try_recv()? {
+            schedule.request_push(r.impulse);
+        }
+        if let Some(r) = ports.command_requests.latest()? {
+            schedule.request_command(t, r.v);
+        }
+        let push = schedule.take_push(t, period);
+        if push.is_some() {
+            tally.pushes_applied += 1;
+        }
+        let stamp = monotonic_ns();
+        obs.sensors.header.stamp_ns = stamp;
+        obs.truth.header.stamp_ns = stamp;
+        let header = obs.sensors.header;
+        ports.sensors.publish(&obs.sensors)?;
+        ports.command.publish(&Command {
+            header,
+            v: schedule.command(t),
+        })?;
+        ports.push.publish(&Push {
+            header,
+            impulse: push.unwrap_or([0.0; 3]),
+            active: push.is_some(),
+            count: tally.pushes_applied,
+        })?;
+        ports.truth.publish(&obs.truth)?;
+        let p = obs.truth.trunk_pos;
+        tally.drift = tally
+            .drift
+            .max(((p[0] - start[0]).powi(2) + (p[1] - start[1]).powi(2)).sqrt());
+        if obs.truth.fallen && tally.fall_time.is_none() {
+            tally.fall_time = Some(t);
+            tracing::warn!(t, "the robot fell");
+        }
+        if bus.should_stop() {
+            return Ok("signal");
+        }
+        if t + 0.5 * period >= timing.duration {
+            return Ok("duration");
+        }
+        if timing.stop_on_fall && tally.fall_time.is_some() {
+            return Ok("fell");
+        }
+
+        let mut input = last;
+        if !timing.hold {
+            let got = if timing.realtime {
+                let deadline = timing.t0 + Duration::from_secs_f64(t + period);
+                let mut got = None;
+                let wake = waiter.wait_until(deadline, || {
+                    got = ports.targets.take_cycle(k)?;
+                    Ok(got.is_some())
+                })?;
+                if wake == Wake::Stop {
+                    return Ok("signal");
+                }
+                if got.is_none() {
+                    tally.missed += 1;
+                }
+                got
+            } else {
+                let timeout = if k == 0 {
+                    timing.startup_timeout
+                } else {
+                    timing.target_timeout
+                };
+                match waiter.recv_cycle(&ports.targets, k, timeout)? {
+                    Some(g) => Some(g),
+                    None if bus.should_stop() => return Ok("signal"),
+                    None => {
+                        return Err(NodeError::TargetsTimeout {
+                            k,
+                            timeout: timeout.as_secs_f64(),
+                        })
+                    }
+                }
+            };
+            if let Some(jt) = got {
+                tally
+                    .latency_ns
+                    .push(monotonic_ns().saturating_sub(jt.header.stamp_ns));
+                input.q = jt.q;
+                input.qd = jt.qd;
+            }
+        }
+        input.push = push;
+        obs = match sim.step(&input) {
+            Ok(o) => {
+                last = CycleInput {
+                    push: None,
+                    ..input
+                };
+                o
+            }
+            Err(SimError::BadTargets(bad_k)) => {
+                tally.bad_targets += 1;
+                tracing::warn!(
+                    k = bad_k,
+                    "non-finite joint targets rejected; holding the previous ones"
+                );
+                sim.step(&CycleInput { push, ..last })?
+            }
+            Err(e) => return Err(e.into()),
+        };
+    }
 }
