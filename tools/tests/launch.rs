@@ -560,3 +560,78 @@ fn cmd_clamps_to_the_balance_limits_and_the_simulator_applies_it() {
     );
     let _ = std::fs::remove_dir_all(&d);
 }
+
+#[test]
+fn the_repository_launch_file_runs_the_whole_pipeline_with_a_log() {
+    let d = dir("full");
+    let r = d.join("r.json");
+    let log = d.join("run.mcap");
+    let inst = instance("full");
+    let repo = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let stand = repo.join("scenarios/stand.toml");
+    let text_ = std::fs::read_to_string(repo.join("launch.toml"))
+        .unwrap()
+        .lines()
+        .map(|l| {
+            if l.starts_with("scenario = ") {
+                format!("scenario = \"{}\"", stand.display())
+            } else {
+                l.to_owned()
+            }
+        })
+        .collect::<Vec<_>>()
+        .join("\n");
+    let out = launch(
+        &d,
+        &text_,
+        &[
+            "--lockstep",
+            "--duration",
+            "1",
+            "--instance",
+            &inst,
+            "--report",
+            r.to_str().unwrap(),
+            "--log",
+            log.to_str().unwrap(),
+        ],
+    );
+    let se = text(&out.stderr);
+    // Whether the robot stays up is the controller's business: 0 or 1.
+    assert!(matches!(out.status.code(), Some(0 | 1)), "{se}");
+    let rep = report(&r);
+    assert_eq!(rep["outcome"], "completed", "{se}");
+    assert_eq!(rep["cycles"], 100);
+    assert_eq!(rep["missed_deadlines"], 0);
+    // Every controller cycle came back: the latency has one sample per cycle.
+    assert_eq!(rep["latency"]["samples"], 100, "{rep}");
+    let names: Vec<_> = rep["processes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| p["name"].as_str().unwrap())
+        .collect();
+    assert_eq!(
+        names,
+        ["estimator", "balance", "motion", "logger", "simulator"]
+    );
+    for p in rep["processes"].as_array().unwrap() {
+        if p["name"] != "simulator" {
+            // Stopped by SIGTERM, each exits cleanly.
+            assert_eq!(
+                (p["stopped_by_launcher"].as_bool(), p["code"].as_i64()),
+                (Some(true), Some(0)),
+                "{p}"
+            );
+        }
+        assert!(!alive(p["pid"].as_u64().unwrap() as u32), "{p}");
+    }
+    assert!(
+        std::fs::metadata(&log)
+            .map(|m| m.len() > 1000)
+            .unwrap_or(false),
+        "no log written"
+    );
+    assert_eq!(leftovers(&inst), Vec::<String>::new());
+    let _ = std::fs::remove_dir_all(&d);
+}
