@@ -31,7 +31,7 @@ struct Line {
     params: Option<Map<String, Value>>,
     #[serde(default)]
     v: Option<[f64; 3]>,
-    lambda: i64,
+    lambda: f64,
     com: [f64; 4],
 }
 
@@ -92,7 +92,7 @@ fn top_level_error(value: &Value, e: serde_json::Error) -> EvalError {
     }
     let checks: [Check; 3] = [
         ("lambda", |v| {
-            serde_json::from_value::<i64>(v.clone()).is_ok()
+            serde_json::from_value::<f64>(v.clone()).is_ok()
         }),
         ("com", |v| {
             serde_json::from_value::<[f64; 4]>(v.clone()).is_ok()
@@ -117,10 +117,12 @@ pub fn eval_line(line: &str) -> Result<String, EvalError> {
     let parsed: Line =
         serde_json::from_value(value.clone()).map_err(|e| top_level_error(&value, e))?;
     let params = parse_params(parsed.params.unwrap_or_default())?;
-    let lambda = match parsed.lambda {
-        1 => 1i8,
-        -1 => -1i8,
-        _ => return Err(key_err("lambda", "must be 1 or -1")),
+    let lambda = if parsed.lambda == 1.0 {
+        1i8
+    } else if parsed.lambda == -1.0 {
+        -1i8
+    } else {
+        return Err(key_err("lambda", "must be 1 or -1"));
     };
     let input = BalanceInput {
         c: parsed.com,
@@ -188,6 +190,7 @@ mod tests {
             matches!(e, Err(EvalError::Key { ref key, .. }) if key == "params.delta"),
             "{e:?}"
         );
+        assert!(eval_line(r#"{"lambda": -1.0, "com": [0,0,-0.05,0]}"#).is_ok());
         let e = eval_line(r#"{"lambda": 0, "com": [0,0,0,0]}"#);
         assert!(
             matches!(e, Err(EvalError::Key { ref key, .. }) if key == "lambda"),

@@ -167,9 +167,6 @@ impl Params {
         if !(self.zmp_x[0] <= 0.0 && self.zmp_x[1] >= 0.0) {
             return err("zmp_x", "must contain 0 (the foot centre)");
         }
-        if self.zmp_y[1] >= self.alpha {
-            return err("zmp_y", "inner bound must be < alpha");
-        }
         Ok(())
     }
 }
