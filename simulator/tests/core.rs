@@ -259,3 +259,78 @@ fn non_finite_targets_are_rejected_and_held() {
     assert!(!o.truth.fallen);
     assert!(o.sensors.q.is_finite());
 }
+
+#[test]
+fn joint_angles_and_sole_poses_agree_with_the_shared_kinematics() {
+    // Weightless and in the air, the motors move the legs to an asymmetric
+    // pose; the measured angles fed to capstep_model's forward kinematics
+    // must place the soles where rapier has them (relative to the trunk).
+    use capstep_interfaces::{LegJoints, Legs};
+    use capstep_model::robot::Robot;
+    let cfg = SimConfig {
+        gravity: 0.0,
+        drop_height: 0.3,
+        ..SimConfig::default()
+    };
+    let mut sim = new_sim(cfg);
+    let left = LegJoints {
+        hip_yaw: 0.2,
+        hip_roll: 0.15,
+        hip_pitch: -0.6,
+        knee: 0.9,
+        ankle_pitch: -0.1,
+        ankle_roll: 0.1,
+    };
+    let right = LegJoints {
+        hip_yaw: -0.1,
+        hip_roll: -0.2,
+        hip_pitch: -0.1,
+        knee: 0.3,
+        ankle_pitch: -0.4,
+        ankle_roll: -0.15,
+    };
+    let target = Legs { left, right };
+    let mut o = sim.observe();
+    for _ in 0..100 {
+        o = sim
+            .step(&CycleInput {
+                q: target,
+                ..Default::default()
+            })
+            .unwrap();
+    }
+    let q = o.sensors.q;
+    for (m, t) in q.to_array().iter().zip(target.to_array()) {
+        assert!((m - t).abs() < 0.02, "joint at {m} rad, target {t} rad");
+    }
+    let fk = Robot::builtin().fk(&q);
+    let tq = o.truth.trunk_quat;
+    let trunk = nalgebra::Isometry3::from_parts(
+        nalgebra::Translation3::from(nalgebra::Vector3::from(o.truth.trunk_pos)),
+        nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+            tq[0], tq[1], tq[2], tq[3],
+        )),
+    );
+    for (i, sole) in [fk.left.sole, fk.right.sole].iter().enumerate() {
+        let sim_sole_in_b = trunk.inverse_transform_point(&nalgebra::Point3::from(
+            nalgebra::Vector3::from(o.truth.foot_pos[i]),
+        ));
+        let err = (sim_sole_in_b.coords - (fk.trunk.inverse() * sole).translation.vector).norm();
+        assert!(
+            err < 1e-4,
+            "sole {i}: rapier {sim_sole_in_b:?} vs model FK {:?}",
+            sole.translation.vector
+        );
+        let fq = o.truth.foot_quat[i];
+        let sim_rot = trunk.rotation.inverse()
+            * nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+                fq[0], fq[1], fq[2], fq[3],
+            ));
+        let fk_rot = (fk.trunk.inverse() * sole).rotation;
+        assert!(
+            sim_rot.angle_to(&fk_rot) < 1e-4,
+            "sole {i} attitude differs by {} rad",
+            sim_rot.angle_to(&fk_rot)
+        );
+    }
+}
