@@ -635,3 +635,37 @@ fn the_repository_launch_file_runs_the_whole_pipeline_with_a_log() {
     assert_eq!(leftovers(&inst), Vec::<String>::new());
     let _ = std::fs::remove_dir_all(&d);
 }
+
+#[test]
+fn children_of_a_killed_launcher_are_terminated() {
+    use std::io::{BufRead, BufReader};
+    let d = dir("orphans");
+    let f = d.join("launch.toml");
+    std::fs::write(
+        &f,
+        "[process.p]\nprogram = [\"sh\", \"-c\", \"echo pid $$; exec sleep 30\"]\n",
+    )
+    .unwrap();
+    let mut child = Command::new(EXE)
+        .arg("launch")
+        .arg(&f)
+        .args(["--instance", &instance("orphans")])
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut lines = BufReader::new(child.stdout.take().unwrap()).lines();
+    let pid: u32 = lines
+        .find_map(|l| l.ok()?.strip_prefix("[p] pid ")?.trim().parse().ok())
+        .expect("the child's pid");
+    assert!(alive(pid));
+    child.kill().unwrap(); // SIGKILL: the launcher cannot stop anything itself.
+    child.wait().unwrap();
+    let t0 = Instant::now();
+    while alive(pid) && t0.elapsed() < Duration::from_secs(3) {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    assert!(!alive(pid), "child {pid} outlived its launcher");
+    let _ = std::fs::remove_dir_all(&d);
+}

@@ -105,7 +105,10 @@ pub fn load(file: Option<&Path>) -> Result<LaunchConfig, ConfigError> {
             let p = Path::new("launch.toml");
             LaunchConfig::parse("launch.toml", Path::new("."), &read(p)?)
         }
-        None => LaunchConfig::parse(EMBEDDED_NAME, Path::new(EMBEDDED_DIR), EMBEDDED_LAUNCH),
+        None => {
+            let dir = std::fs::canonicalize(EMBEDDED_DIR).unwrap_or_else(|_| EMBEDDED_DIR.into());
+            LaunchConfig::parse(EMBEDDED_NAME, &dir, EMBEDDED_LAUNCH)
+        }
     }
 }
 

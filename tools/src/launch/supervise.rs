@@ -90,6 +90,22 @@ pub fn spawn(
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .process_group(0);
+    // Should the launcher itself die (SIGKILL), each child gets SIGTERM
+    // rather than running on as an orphan.
+    let launcher = nix::unistd::getpid();
+    // SAFETY: between fork and exec the closure makes only async-signal-safe
+    // system calls (prctl(2), getppid(2)) and allocates nothing.
+    unsafe {
+        cmd.pre_exec(move || {
+            let gone = || std::io::Error::from_raw_os_error(nix::errno::Errno::ESRCH as i32);
+            nix::sys::prctl::set_pdeathsig(Signal::SIGTERM).map_err(|_| gone())?;
+            // The launcher died before prctl took effect: do not start.
+            if nix::unistd::getppid() != launcher {
+                return Err(gone());
+            }
+            Ok(())
+        });
+    }
     let mut child = cmd.spawn()?;
     let mut readers = Vec::new();
     let watch = |tx: &Sender<String>| ReadyWatch::new(tx.clone(), &p.name);
