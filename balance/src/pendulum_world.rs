@@ -189,3 +189,70 @@ impl PendulumWorld {
         Tick::Walking
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// CoM position and velocity in W.
+    fn com_state_world(w: &PendulumWorld) -> [f64; 4] {
+        let (sn, cs) = w.foot[2].sin_cos();
+        let p = w.com_world();
+        [
+            p[0],
+            p[1],
+            cs * w.c[1] - sn * w.c[3],
+            sn * w.c[1] + cs * w.c[3],
+        ]
+    }
+
+    #[test]
+    fn exchange_keeps_the_com_where_it_is_and_rotates_the_frame() {
+        let p = Params::default();
+        let b = Balance::new(p).unwrap();
+        let v = [0.1, 0.0, 0.4];
+        let mut w = PendulumWorld::new(b, 0.01, 1, [0.07, 0.3, 0.08, 0.25]);
+        w.foot = [0.3, -0.2, 0.7];
+        for (f, th) in [
+            ([0.05, 0.09], 0.3),
+            ([-0.02, -0.1], -0.2),
+            ([0.0, 0.08], 0.0),
+        ] {
+            let mut plan = w.plan_now(v);
+            plan.f = f;
+            plan.f_theta = th;
+            let before = com_state_world(&w);
+            let (heading, lambda) = (w.foot[2], w.lambda);
+            w.exchange(&plan);
+            let after = com_state_world(&w);
+            for i in 0..4 {
+                assert!((before[i] - after[i]).abs() < 1e-12, "{before:?} {after:?}");
+            }
+            assert!((w.foot[2] - heading - th).abs() < 1e-15);
+            assert_eq!(w.lambda, -lambda);
+            // the new foot is F from the CoM, and −F in the rotated frame
+            let (sn, cs) = th.sin_cos();
+            assert!((w.c[0] - (-cs * f[0] - sn * f[1])).abs() < 1e-12);
+            assert!((w.c[2] - (sn * f[0] - cs * f[1])).abs() < 1e-12);
+            assert_eq!(w.elapsed, 0.0);
+        }
+        assert_eq!(w.steps.len(), 3);
+    }
+
+    #[test]
+    fn plant_between_exchanges_is_the_lip_about_the_zmp() {
+        let p = Params::default();
+        let b = Balance::new(p).unwrap();
+        let mut w = PendulumWorld::new(b, 0.01, -1, [0.01, 0.2, -0.06, 0.1]);
+        let z = [0.02, -0.01];
+        let e0 = lip::orbital_energy(p.c, w.c[2] - z[1], w.c[3]);
+        for _ in 0..20 {
+            w.integrate(z, 0.01);
+        }
+        let e1 = lip::orbital_energy(p.c, w.c[2] - z[1], w.c[3]);
+        assert!((e0 - e1).abs() < 1e-12);
+        let (x, _) = lip::propagate(p.c, 0.01 - z[0], 0.2, 0.2);
+        assert!((w.c[0] - (x + z[0])).abs() < 1e-12);
+        assert!((w.elapsed - 0.2).abs() < 1e-12);
+    }
+}
