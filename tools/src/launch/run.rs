@@ -55,7 +55,8 @@ enum End {
     Failed(String),
 }
 
-pub fn run(cfg: LaunchConfig, args: LaunchArgs) -> anyhow::Result<ExitCode> {
+/// The values of this run: command-line flags over the launch file.
+fn run_settings(cfg: &LaunchConfig, args: &LaunchArgs) -> RunSettings {
     let instance = args
         .instance
         .clone()
@@ -68,22 +69,28 @@ pub fn run(cfg: LaunchConfig, args: LaunchArgs) -> anyhow::Result<ExitCode> {
     } else {
         cfg.mode
     };
-    let tmp = std::env::temp_dir();
-    let sim_report = tmp.join(format!(
+    let sim_report = std::env::temp_dir().join(format!(
         "capstep-{instance}-{}-sim-report.json",
         std::process::id()
     ));
-    let settings = RunSettings {
-        instance: instance.clone(),
+    RunSettings {
+        instance,
         control_hz: cfg.control_hz,
         physics_hz: cfg.physics_hz,
         mode,
         scenario: args.scenario.clone().or_else(|| cfg.scenario.clone()),
         duration: args.duration.or(cfg.duration),
-        sim_report: sim_report.clone(),
+        sim_report,
         log: args.log.clone().or_else(|| cfg.log.clone()),
         nodes: node_names(),
-    };
+    }
+}
+
+pub fn run(cfg: LaunchConfig, args: LaunchArgs) -> anyhow::Result<ExitCode> {
+    let settings = run_settings(&cfg, &args);
+    let (instance, mode) = (settings.instance.clone(), settings.mode);
+    let sim_report = settings.sim_report.clone();
+    let _ = std::fs::remove_file(&sim_report);
     let exe = std::env::current_exe()?;
     let planned = plan(&cfg, &settings, &exe)?;
     if planned.is_empty() {
@@ -92,7 +99,7 @@ pub fn run(cfg: LaunchConfig, args: LaunchArgs) -> anyhow::Result<ExitCode> {
     let report_path = args
         .report
         .clone()
-        .unwrap_or_else(|| tmp.join(format!("capstep-{instance}-report.json")));
+        .unwrap_or_else(|| std::env::temp_dir().join(format!("capstep-{instance}-report.json")));
 
     let stop = Arc::new(AtomicBool::new(false));
     for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
