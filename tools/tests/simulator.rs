@@ -205,10 +205,26 @@ fn sigterm_stops_cleanly_and_writes_the_report() {
             &instance,
         ])
         .args(["--report", report.to_str().unwrap()])
-        .stderr(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
         .spawn()
         .expect("spawn the simulator");
-    std::thread::sleep(std::time::Duration::from_millis(1500));
+    // Signal only once it has said it is ready (its signal handling is installed by then).
+    let (tx, rx) = std::sync::mpsc::channel();
+    let stderr = child.stderr.take().unwrap();
+    std::thread::spawn(move || {
+        use std::io::BufRead;
+        for line in std::io::BufReader::new(stderr)
+            .lines()
+            .map_while(Result::ok)
+        {
+            if line.contains("simulator ready") {
+                let _ = tx.send(());
+            }
+        }
+    });
+    rx.recv_timeout(std::time::Duration::from_secs(30))
+        .expect("simulator ready");
+    std::thread::sleep(std::time::Duration::from_millis(1000));
     let killed = Command::new("kill")
         .args(["-TERM", &child.id().to_string()])
         .status()
@@ -219,7 +235,7 @@ fn sigterm_stops_cleanly_and_writes_the_report() {
     let r: Value = serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
     assert_eq!(r["stopped_by"], "signal");
     assert_eq!(r["fell"], Value::Bool(false));
-    // Realtime: about 1.5 s of sim time went by before the signal.
+    // Realtime: about 1 s of sim time went by before the signal.
     let t = r["sim_time"].as_f64().unwrap();
     assert!(t > 0.5 && t < 5.0, "sim_time {t}");
 }
