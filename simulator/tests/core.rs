@@ -334,3 +334,68 @@ fn joint_angles_and_sole_poses_agree_with_the_shared_kinematics() {
         );
     }
 }
+
+#[test]
+fn sensor_noise_has_the_configured_spread_and_quantization() {
+    // Held, the noise does not change the physics, so the difference between a
+    // noisy and a noise-free run is the noise itself.
+    let clean = {
+        let mut sim = new_sim(SimConfig::default());
+        run(&mut sim, 2.0, &[])
+    };
+    let mut cfg = SimConfig::default();
+    cfg.noise.q_std = 0.01;
+    cfg.noise.gyro_std = 0.05;
+    cfg.noise.seed = 3;
+    let noisy = {
+        let mut sim = new_sim(cfg.clone());
+        run(&mut sim, 2.0, &[])
+    };
+    let mut dq = Vec::new();
+    let mut dg = Vec::new();
+    for (c, n) in clean.iter().zip(&noisy) {
+        assert_eq!(c.truth, n.truth, "noise must not touch the physics");
+        dq.extend(
+            n.sensors
+                .q
+                .to_array()
+                .iter()
+                .zip(c.sensors.q.to_array())
+                .map(|(a, b)| a - b),
+        );
+        dg.extend(
+            n.sensors
+                .gyro
+                .iter()
+                .zip(c.sensors.gyro)
+                .map(|(a, b)| a - b),
+        );
+    }
+    let std = |v: &[f64]| (v.iter().map(|x| x * x).sum::<f64>() / v.len() as f64).sqrt();
+    // 201 cycles × 12 joints = 2412 samples: the sample σ is within ~5 % of the true one.
+    assert!(
+        (std(&dq) / 0.01 - 1.0).abs() < 0.08,
+        "q noise σ = {}",
+        std(&dq)
+    );
+    assert!(
+        (std(&dg) / 0.05 - 1.0).abs() < 0.15,
+        "gyro noise σ = {}",
+        std(&dg)
+    );
+
+    cfg.noise = capstep_simulator::SensorNoise {
+        q_quantum: 0.001,
+        ..Default::default()
+    };
+    let mut sim = new_sim(cfg);
+    for o in run(&mut sim, 0.2, &[]) {
+        for q in o.sensors.q.to_array() {
+            let steps = q / 0.001;
+            assert!(
+                (steps - steps.round()).abs() < 1e-6,
+                "{q} is not a multiple of 1 mrad"
+            );
+        }
+    }
+}
