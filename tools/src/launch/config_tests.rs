@@ -293,3 +293,51 @@ fn the_built_in_launch_file_parses() {
     );
     let _ = std::fs::remove_dir_all(&d);
 }
+
+/// The keys of a params struct's serialized default.
+fn keys_of<P: serde::Serialize + Default>() -> Vec<String> {
+    let j = serde_json::to_value(P::default()).unwrap();
+    let mut k: Vec<String> = j.as_object().unwrap().keys().cloned().collect();
+    k.sort();
+    k
+}
+
+#[test]
+fn the_built_in_launch_file_lists_every_layer_parameter() {
+    let d = tmpdir("every");
+    std::fs::create_dir_all(d.join("scenarios")).unwrap();
+    std::fs::write(d.join("scenarios/paper-fig5.toml"), "duration = 1.0\n").unwrap();
+    let c = LaunchConfig::parse(super::EMBEDDED_NAME, &d, super::EMBEDDED_LAUNCH).unwrap();
+    let listed = |name: &str| {
+        let j = c
+            .processes
+            .iter()
+            .find(|p| p.name == name)
+            .unwrap()
+            .params
+            .clone()
+            .unwrap();
+        let mut k: Vec<String> = j.as_object().unwrap().keys().cloned().collect();
+        k.sort();
+        k
+    };
+    // Rates come from the global settings; paths and poses default to the
+    // shared robot model, and the torque limit to each joint's URDF effort.
+    let not_listed = ["control_hz", "physics_hz", "urdf", "standing", "effort"];
+    let mut sim = keys_of::<capstep_simulator::SimConfig>();
+    sim.retain(|k| !not_listed.contains(&k.as_str()));
+    let want = [
+        ("simulator", sim),
+        ("estimator", keys_of::<capstep_estimator::Params>()),
+        ("balance", keys_of::<capstep_balance::Params>()),
+        ("motion", keys_of::<capstep_motion::MotionParams>()),
+    ];
+    for (name, keys) in want {
+        assert_eq!(
+            listed(name),
+            keys,
+            "[process.{name}.params] of launch.toml vs the layer's params struct"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&d);
+}
