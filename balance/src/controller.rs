@@ -263,7 +263,7 @@ fn cycle_core(
         lambda: input.lambda,
         v,
         s,
-        z: [zx, zy],
+        z: [zx + 0.0, zy + 0.0], // + 0.0: no negative zero
         t: lat.t,
         t_used,
         f: [fx, fy],
