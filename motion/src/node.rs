@@ -34,10 +34,21 @@ pub struct Args {
     /// restart) instead of starting from the standing pose.
     #[arg(long)]
     pub takeover: bool,
-    /// How long to wait for StepPlan[k] before running the inner loop for
-    /// cycle k, as a fraction of the control period.
+    /// Realtime: wait for StepPlan[k] at most `--plan-deadline` control
+    /// periods, then run the inner loop for cycle k.
+    #[arg(long, conflicts_with = "lockstep")]
+    pub realtime: bool,
+    /// Lockstep (the default): wait for StepPlan[k] while a balance process
+    /// is connected (at most `--lockstep-timeout` s); without one, run the
+    /// inner loop at once.
+    #[arg(long)]
+    pub lockstep: bool,
+    /// Realtime deadline for StepPlan[k], in control periods.
     #[arg(long, default_value_t = 0.5)]
     pub plan_deadline: f64,
+    /// Lockstep: longest wait for StepPlan[k], s.
+    #[arg(long, default_value_t = 2.0)]
+    pub lockstep_timeout: f64,
 }
 
 fn parse<T: serde::de::DeserializeOwned + Default>(
@@ -60,6 +71,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
     if !(args.plan_deadline.is_finite() && args.plan_deadline >= 0.0) {
         bail!("--plan-deadline must be a finite number >= 0");
+    }
+    if !(args.lockstep_timeout.is_finite() && args.lockstep_timeout >= 0.0) {
+        bail!("--lockstep-timeout must be a finite number >= 0");
     }
     let params: MotionParams = parse(&args.params_json, "--params-json")?;
     params
@@ -97,9 +111,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
 
     let ws = bus.waitset()?;
     let waiter = ws.waiter(&[&sensors, &plan])?;
-    let plan_wait = Duration::from_secs_f64(dt * args.plan_deadline);
+    let plan_wait = Duration::from_secs_f64(if args.realtime {
+        dt * args.plan_deadline
+    } else {
+        args.lockstep_timeout
+    });
     let mut v = [0.0; 3];
-    let mut inner_cycles = 0u64;
+    let mut late_plans = 0u64;
     tracing::info!(instance = %instance.as_str(), open_loop = params.open_loop, "motion ready");
     while !bus.should_stop() {
         let Some(s) = waiter.recv(&sensors, Duration::from_secs(1))? else {
@@ -109,7 +127,6 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         if let Some(c) = command.take_cycle(k).ok().flatten() {
             v = c.v;
         }
-        let measured = state.take_cycle(k).ok().flatten();
         let step_plan = if params.open_loop {
             None
         } else {
@@ -125,6 +142,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             }
             got
         };
+        // State[k] precedes StepPlan[k] on the bus: read it after the plan.
+        let measured = if params.open_loop {
+            None
+        } else {
+            state.take_cycle(k).unwrap_or(None)
+        };
+        let late = !params.open_loop && step_plan.is_none();
         let out = core.step(&MotionInput {
             header: s.header,
             plan: step_plan,
@@ -132,10 +156,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             v,
             foot_force: s.foot_force,
         });
-        if out.inner_loop && !params.open_loop {
-            inner_cycles += 1;
-            if inner_cycles.is_power_of_two() {
-                tracing::warn!(k, inner_cycles, "no StepPlan in time: inner loop");
+        if late {
+            late_plans += 1;
+            if late_plans.is_power_of_two() {
+                tracing::warn!(k, late_plans, "no StepPlan in time: inner loop");
             }
         }
         targets_pub.publish(&out.targets)?;

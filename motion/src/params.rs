@@ -35,8 +35,8 @@ impl Default for MotionParams {
     fn default() -> Self {
         Self {
             com_height: 0.585,
-            xi: 0.0,
-            open_loop: true,
+            xi: 0.1,
+            open_loop: false,
             step_height: 0.035,
             contact_force: 40.0,
             min_contact_phase: 0.15,
