@@ -50,8 +50,12 @@ pub struct PushMeasurement {
     /// Commanded impulse J, N·s in W.
     pub impulse: [f64; 3],
     /// Change of the robot's total linear momentum Σ mᵢ vᵢ from right before
-    /// to right after the (instantaneous) push, N·s in W: no other force acts
-    /// in between, so it equals J when the push is delivered in full.
+    /// to right after the (instantaneous) push, N·s in W: Σ mᵢ Jᵢ Δq̇ with Jᵢ
+    /// the linear body Jacobian of link i at its CoM (the map rapier sets the
+    /// link velocities with). No other force acts in between, so it equals J
+    /// when the push is delivered in full. In the air, where no contact
+    /// impulse muddies the balance, the test suite checks it against Newton:
+    /// Δp over the push's physics step = J − m g dt ẑ.
     pub momentum_change: [f64; 3],
     /// The same over the physics step that starts with the push: Δp minus
     /// gravity's −m g dt ẑ and the ground's contact impulses of that step as
@@ -74,8 +78,6 @@ pub struct Sim {
     fallen: bool,
     /// Trunk CoM velocity at the previous cycle (for the accelerometer), W.
     prev_trunk_vel: [f64; 3],
-    /// Trunk CoM velocity at the previous physics step, W.
-    last_step_trunk_vel: [f64; 3],
     pushes: Vec<PushMeasurement>,
     standing: Legs,
 }
@@ -102,7 +104,6 @@ impl Sim {
             nominal_com_height: com[2],
             fallen: false,
             prev_trunk_vel: [0.0; 3],
-            last_step_trunk_vel: [0.0; 3],
             pushes: Vec::new(),
             standing,
         };
@@ -268,7 +269,6 @@ impl Sim {
     /// One physics step, no push.
     pub fn physics_step(&mut self) {
         self.world.physics.step();
-        self.last_step_trunk_vel = v3(self.world.physics.bodies[self.world.trunk].linvel());
     }
 
     /// One physics step preceded by the push: the impulse J on the trunk's CoM
