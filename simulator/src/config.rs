@@ -69,7 +69,8 @@ pub struct SimConfig {
     /// Motor torque limit, N·m. `None`: each joint's URDF `limit effort`.
     pub effort: Option<f64>,
     /// Solver substeps per physics step (rapier's `num_solver_iterations`):
-    /// 4 is rapier's default; 1 is about 3× faster but lets the feet creep.
+    /// 4 is rapier's default; 1 is about 3× faster, but the held robot's
+    /// trunk then drifts 21 mm in 30 s (2.1 mm with 4).
     pub solver_iterations: usize,
     /// Coulomb friction coefficient between the soles and the ground.
     pub friction: f64,
