@@ -19,7 +19,10 @@ pub struct BalanceInput {
     /// Support sign λ (±1): the sign of s_y, eq. (10); −1 left-foot support.
     pub lambda: i8,
     /// Velocity command V = (V_x, V_y, V_θ) in the robot's heading frame,
-    /// taken as S: m/s, m/s, rad/s.
+    /// m/s, m/s, rad/s. The heading frame is taken as S: while turning, S
+    /// leads the smoothly turning heading by θ/4 on one step and lags it by
+    /// θ/4 on the next (θ the opening of `turn.rs`), zero on average, where
+    /// the mean of the two feet's headings would lag it on both steps.
     pub v: [f64; 3],
     /// Time since the last support exchange, s, when known. Enables the
     /// minimum-step-time bound.
