@@ -238,7 +238,7 @@ fn nodes_get_only_the_flags_they_accept() {
     );
     assert_eq!(
         line("motion"),
-        "/x/capstep node motion --instance t1 --control-hz 100 --params-json {\"xi\":0.5} \
+        "/x/capstep node motion --instance t1 --control-hz 100 --lockstep --params-json {\"xi\":0.5} \
          --balance-params-json {\"vx_max\":0.2}"
     );
     assert!(p.iter().all(|q| q.wait_ready && q.is_node));

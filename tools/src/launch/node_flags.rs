@@ -35,7 +35,7 @@ pub const LOGGER: &str = "logger";
 pub fn flags_of(name: &str) -> &'static [Flag] {
     match name {
         "simulator" => &[ControlHz, PhysicsHz, Mode, ParamsJson, Run],
-        "motion" => &[ControlHz, ParamsJson, BalanceParamsJson],
+        "motion" => &[ControlHz, Mode, ParamsJson, BalanceParamsJson],
         "estimator" => &[ParamsJson],
         "logger" => &[ControlHz, PhysicsHz, Mode, Log],
         _ => &[ParamsJson],
