@@ -11,6 +11,7 @@ use clap::{Parser, Subcommand};
 mod cmd;
 mod launch;
 mod logger;
+mod replay;
 mod bus_probe;
 mod echo;
 mod balance_eval;
@@ -38,6 +39,8 @@ enum Cmd {
     Echo(echo::EchoArgs),
     /// One cycle of the balance law per JSON line on stdin (debugging window).
     BalanceEval(balance_eval::BalanceEvalArgs),
+    /// Republish a log on the bus, or re-run a layer on it and compare (--verify).
+    Replay(replay::ReplayArgs),
     /// End-to-end probes of the bus (for tests).
     #[command(subcommand, hide = true)]
     BusProbe(bus_probe::ProbeCmd),
@@ -72,6 +75,7 @@ fn main() -> ExitCode {
         Cmd::Push(args) => cmd::push(args),
         Cmd::Echo(args) => echo::run(args),
         Cmd::BalanceEval(args) => balance_eval::run(args),
+        Cmd::Replay(args) => replay::run(args),
         Cmd::BusProbe(cmd) => bus_probe::run(cmd),
     };
     match result {

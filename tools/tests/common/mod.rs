@@ -1,0 +1,187 @@
+//! Shared by the log and replay tests: a real lockstep run of the pipeline
+//! (logger, estimator, balance, motion, simulator as separate `capstep node`
+//! processes) that writes an MCAP log, and helpers for child processes.
+#![allow(dead_code)]
+
+use std::io::{BufRead, BufReader};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::sync::mpsc;
+use std::time::Duration;
+
+use serde_json::Value;
+
+pub const EXE: &str = env!("CARGO_BIN_EXE_capstep");
+/// The balance parameters of the test run (not the defaults, so that the
+/// recorded params matter for --verify).
+pub const BALANCE_PARAMS: &str = r#"{"alpha":0.055}"#;
+
+/// A fresh directory for one test.
+pub fn dir(tag: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("capstep-log-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// A child process whose stdout and stderr lines arrive on channels.
+pub struct Proc {
+    pub child: Child,
+    pub out: mpsc::Receiver<String>,
+    pub err: mpsc::Receiver<String>,
+    pub name: String,
+}
+
+impl Proc {
+    pub fn start(name: &str, args: &[&str]) -> Proc {
+        let mut child = Command::new(EXE)
+            .args(args)
+            .env("RUST_LOG", "info")
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap_or_else(|e| panic!("start {name}: {e}"));
+        let lines = |r: Box<dyn std::io::Read + Send>| {
+            let (tx, rx) = mpsc::channel();
+            std::thread::spawn(move || {
+                for l in BufReader::new(r).lines().map_while(Result::ok) {
+                    if tx.send(l).is_err() {
+                        break;
+                    }
+                }
+            });
+            rx
+        };
+        let out = lines(Box::new(child.stdout.take().unwrap()));
+        let err = lines(Box::new(child.stderr.take().unwrap()));
+        Proc {
+            child,
+            out,
+            err,
+            name: name.to_owned(),
+        }
+    }
+
+    /// Waits for a line containing `want` on stdout (or stderr when `on_err`).
+    pub fn expect(&self, want: &str, on_err: bool) {
+        let rx = if on_err { &self.err } else { &self.out };
+        loop {
+            match rx.recv_timeout(Duration::from_secs(30)) {
+                Ok(l) if l.contains(want) => return,
+                Ok(_) => continue,
+                Err(e) => panic!("{}: no line with {want:?}: {e}", self.name),
+            }
+        }
+    }
+
+    pub fn signal(&self, sig: nix::sys::signal::Signal) {
+        let pid = nix::unistd::Pid::from_raw(self.child.id() as i32);
+        let _ = nix::sys::signal::kill(pid, sig);
+    }
+
+    /// Waits for the exit; returns the exit code and the remaining stdout lines.
+    pub fn finish(mut self) -> (Option<i32>, Vec<String>, Vec<String>) {
+        let status = self.child.wait().unwrap();
+        let out: Vec<String> = self.out.iter().collect();
+        let err: Vec<String> = self.err.iter().collect();
+        (status.code(), out, err)
+    }
+}
+
+impl Drop for Proc {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+/// What the logger printed at exit: `{"log": {...}}`.
+pub fn counts_line(out: &[String]) -> Value {
+    let line = out
+        .iter()
+        .rev()
+        .find(|l| l.starts_with("{\"log\""))
+        .unwrap_or_else(|| panic!("no counts line in {out:?}"));
+    serde_json::from_str::<Value>(line).unwrap()["log"].clone()
+}
+
+/// Runs the whole pipeline in lockstep for `duration` s of sim time with a
+/// logger writing `log`; returns the logger's counts line.
+pub fn run_pipeline(tag: &str, log: &Path, duration: &str) -> Value {
+    let instance = format!("logtest-{tag}-{}", std::process::id());
+    let scenario = concat!(env!("CARGO_MANIFEST_DIR"), "/../scenarios/stand.toml");
+    let params = format!("balance={BALANCE_PARAMS}");
+    let logger = Proc::start(
+        "logger",
+        &[
+            "node",
+            "logger",
+            "--instance",
+            &instance,
+            "--log",
+            log.to_str().unwrap(),
+            "--lockstep",
+            "--scenario",
+            scenario,
+            "--params",
+            &params,
+        ],
+    );
+    logger.expect("ready", false);
+    let est = Proc::start("estimator", &["node", "estimator", "--instance", &instance]);
+    let bal = Proc::start(
+        "balance",
+        &[
+            "node",
+            "balance",
+            "--instance",
+            &instance,
+            "--params-json",
+            BALANCE_PARAMS,
+        ],
+    );
+    // The motion node runs the balance law in-process for its inner loop,
+    // with the balance layer's params (as the launcher passes them).
+    let mot = Proc::start(
+        "motion",
+        &[
+            "node",
+            "motion",
+            "--instance",
+            &instance,
+            "--balance-params-json",
+            BALANCE_PARAMS,
+        ],
+    );
+    est.expect("estimator ready", true);
+    bal.expect("balance ready", true);
+    mot.expect("motion ready", true);
+    let sim = Proc::start(
+        "simulator",
+        &[
+            "node",
+            "simulator",
+            "--instance",
+            &instance,
+            "--lockstep",
+            "--duration",
+            duration,
+            "--scenario",
+            scenario,
+        ],
+    );
+    let (code, _, err) = sim.finish();
+    assert!(
+        matches!(code, Some(0) | Some(1)),
+        "simulator: {code:?} {err:?}"
+    );
+    // The layers finish the last cycle; then everyone stops.
+    std::thread::sleep(Duration::from_millis(300));
+    for p in [&est, &bal, &mot] {
+        p.signal(nix::sys::signal::Signal::SIGTERM);
+    }
+    logger.signal(nix::sys::signal::Signal::SIGTERM);
+    let (code, out, err) = logger.finish();
+    assert_eq!(code, Some(0), "logger: {err:?}");
+    counts_line(&out)
+}
