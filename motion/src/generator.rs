@@ -236,8 +236,8 @@ impl MotionCore {
             // Blend in the measured state, eq. (25).
             if let Some(m) = measured {
                 let xi = self.params.xi;
-                for i in 0..4 {
-                    self.c[i] = (1.0 - xi) * self.c[i] + xi * m[i];
+                for (c, m) in self.c.iter_mut().zip(m) {
+                    *c = (1.0 - xi) * *c + xi * m;
                 }
             }
         }

@@ -132,10 +132,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         } else {
             let mut got = None;
             let wake = waiter.wait_until(Instant::now() + plan_wait, || {
-                got = plan
-                    .take_cycle(k)
-                    .or_else(|_| Ok::<_, capstep_interfaces::bus::BusError>(None))?;
-                Ok(got.is_some())
+                // A cycle-ahead plan is kept for the next cycle: none for this one.
+                got = plan.take_cycle(k).unwrap_or(None);
+                // No balance process connected: do not wait for it.
+                Ok(got.is_some() || plan.publisher_count() == 0)
             })?;
             if wake == Wake::Stop {
                 break;

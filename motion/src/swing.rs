@@ -15,7 +15,8 @@ pub struct Axis {
 /// ends at `(goal, 0)` after `t_rem` seconds. When `t_rem <= dt` the segment
 /// ends within this cycle: the state lands on the goal at rest.
 pub fn hermite_step(a: Axis, goal: f64, t_rem: f64, dt: f64) -> Axis {
-    if !(t_rem > dt) {
+    // Also lands when t_rem is not a number: never divide by it.
+    if t_rem.partial_cmp(&dt) != Some(std::cmp::Ordering::Greater) {
         return Axis { p: goal, v: 0.0 };
     }
     let s = dt / t_rem;

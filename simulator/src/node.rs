@@ -21,6 +21,7 @@ use capstep_interfaces::{
     exit, Command, CommandRequest, GroundTruth, JointTargets, Push, PushRequest, Sensors,
 };
 
+use crate::evaluate::{EvalConfig, Evaluator};
 use crate::report::{LatencyReport, PushReport, Report};
 use crate::schedule::Schedule;
 use crate::sim::default_standing;
@@ -190,6 +191,11 @@ pub fn run(args: Args) -> Result<ExitCode, NodeError> {
     };
 
     let wall = timing.t0.elapsed().as_secs_f64();
+    let evaluation = tally
+        .eval
+        .take()
+        .unwrap_or_else(|| Evaluator::new(EvalConfig::default()))
+        .finish();
     let report = Report {
         instance: instance.as_str().to_owned(),
         mode: mode.to_owned(),
@@ -206,7 +212,20 @@ pub fn run(args: Args) -> Result<ExitCode, NodeError> {
         bad_targets: tally.bad_targets,
         trunk_drift: tally.drift,
         latency: LatencyReport::from_ns(&tally.latency_ns),
-        pushes: sim.pushes().iter().map(PushReport::from).collect(),
+        pushes: sim
+            .pushes()
+            .iter()
+            .zip(
+                evaluation
+                    .pushes
+                    .iter()
+                    .map(Some)
+                    .chain(std::iter::repeat(None)),
+            )
+            .map(|(m, graded)| PushReport::graded(m, graded))
+            .collect(),
+        steps: evaluation.steps,
+        velocity: evaluation.velocity,
         stopped_by: stopped_by.to_owned(),
     };
     tracing::info!(
@@ -269,6 +288,8 @@ struct Tally {
     fall_time: Option<f64>,
     /// Largest horizontal trunk distance from the start, m.
     drift: f64,
+    /// Footsteps, velocity tracking and push recovery, from ground truth.
+    eval: Option<Evaluator>,
 }
 
 /// Runs cycles until the duration, a stop request or (with `stop_on_fall`) a
@@ -314,17 +335,23 @@ fn cycles(
         obs.truth.header.stamp_ns = stamp;
         let header = obs.sensors.header;
         ports.sensors.publish(&obs.sensors)?;
-        ports.command.publish(&Command {
+        let command = Command {
             header,
             v: schedule.command(t),
-        })?;
-        ports.push.publish(&Push {
+        };
+        ports.command.publish(&command)?;
+        let push_msg = Push {
             header,
             impulse: push.unwrap_or([0.0; 3]),
             active: push.is_some(),
             count: tally.pushes_applied,
-        })?;
+        };
+        ports.push.publish(&push_msg)?;
         ports.truth.publish(&obs.truth)?;
+        tally
+            .eval
+            .get_or_insert_with(|| Evaluator::new(EvalConfig::default()))
+            .observe(&obs.truth, &command, &push_msg);
         let p = obs.truth.trunk_pos;
         tally.drift = tally
             .drift

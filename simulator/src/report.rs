@@ -3,6 +3,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::evaluate::{PushOutcome, VelocitySegment};
 use crate::PushMeasurement;
 
 /// One push as reported.
@@ -18,15 +19,23 @@ pub struct PushReport {
     /// The same over the push's physics step, gravity and reported contact
     /// impulses removed (see [`PushMeasurement::momentum_change_step`]).
     pub momentum_change_step: [f64; 3],
+    /// No fall, and within 5 s two consecutive footsteps back within 10 % of
+    /// the undisturbed walk (see [`crate::evaluate`]).
+    pub recovered: bool,
+    /// Footsteps after the push before those two; null if not recovered.
+    pub steps_to_recover: Option<usize>,
 }
 
-impl From<&PushMeasurement> for PushReport {
-    fn from(p: &PushMeasurement) -> Self {
+impl PushReport {
+    /// A measured push with its recovery grade (none: not recovered).
+    pub fn graded(p: &PushMeasurement, graded: Option<&PushOutcome>) -> Self {
         Self {
             at: p.at,
             impulse: p.impulse,
             momentum_change: p.momentum_change,
             momentum_change_step: p.momentum_change_step,
+            recovered: graded.is_some_and(|g| g.recovered),
+            steps_to_recover: graded.and_then(|g| g.steps_to_recover),
         }
     }
 }
@@ -92,6 +101,10 @@ pub struct Report {
     pub trunk_drift: f64,
     pub latency: LatencyReport,
     pub pushes: Vec<PushReport>,
+    /// Footsteps (touch-downs seen in the ground truth).
+    pub steps: usize,
+    /// Commanded and achieved velocity per segment of constant command.
+    pub velocity: Vec<VelocitySegment>,
     /// Why the run ended: "duration", "signal", "fell".
     pub stopped_by: String,
 }

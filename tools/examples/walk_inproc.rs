@@ -19,7 +19,22 @@ fn main() {
         a.get(4).and_then(|s| s.parse().ok()).unwrap_or(0.0),
     ];
     let secs: f64 = a.get(5).and_then(|s| s.parse().ok()).unwrap_or(10.0);
-    let bp = BalanceParams::default();
+    let envf = |k: &str, d: f64| {
+        std::env::var(k)
+            .ok()
+            .and_then(|s| s.parse().ok())
+            .unwrap_or(d)
+    };
+    let d0 = BalanceParams::default();
+    let bp = BalanceParams {
+        c: envf("C", d0.c),
+        alpha: envf("ALPHA", d0.alpha),
+        delta: envf("DELTA", d0.delta),
+        t_min: envf("TMIN", d0.t_min),
+        zmp_y: [-envf("ZY", 0.035), envf("ZY", 0.035)],
+        zmp_x: [-envf("ZXB", 0.05), envf("ZXF", 0.07)],
+        ..d0
+    };
     let xi: f64 = std::env::var("XI")
         .ok()
         .and_then(|s| s.parse().ok())
@@ -28,6 +43,8 @@ fn main() {
         open_loop: open,
         xi: if open { 0.0 } else { xi },
         goal_from_measured: std::env::var("GOAL_FROM_MOTION").is_err(),
+        step_height: envf("SH", 0.035),
+        com_height: envf("H", 0.585),
         ..MotionParams::default()
     };
     let env = |k: &str, d: f64| {
@@ -54,6 +71,15 @@ fn main() {
     );
     let mut obs = sim.observe();
     let mut last_steps = 0;
+    // PUSHES="t,x,y,z;t,x,y,z": impulses on the trunk, N·s in W.
+    let pushes: Vec<(f64, [f64; 3])> = std::env::var("PUSHES")
+        .unwrap_or_default()
+        .split(';')
+        .filter_map(|p| {
+            let v: Vec<f64> = p.split(',').filter_map(|x| x.parse().ok()).collect();
+            (v.len() == 4).then(|| (v[0], [v[1], v[2], v[3]]))
+        })
+        .collect();
     let mut err = [0.0f64; 4];
     let mut nerr = 0.0;
     let mut tilt_max: f64 = 0.0;
@@ -75,11 +101,16 @@ fn main() {
             v,
             foot_force: obs.sensors.foot_force,
         });
+        let t = obs.sensors.header.t;
+        let push = pushes
+            .iter()
+            .find(|(at, _)| (t - at).abs() < 0.5 * sim.period())
+            .map(|p| p.1);
         obs = sim
             .step(&CycleInput {
                 q: out.targets.q,
                 qd: out.targets.qd,
-                push: None,
+                push,
             })
             .unwrap();
         let g = obs.truth;
@@ -91,8 +122,8 @@ fn main() {
             inner += 1;
         }
         if out.state.lambda == state.lambda && g.header.t > 2.0 {
-            for i in 0..4 {
-                err[i] += out.state.c[i] - state.c[i];
+            for ((e, m), c) in err.iter_mut().zip(out.state.c).zip(state.c) {
+                *e += m - c;
             }
             nerr += 1.0;
             let sup = if state.lambda == -1 { 0 } else { 1 };

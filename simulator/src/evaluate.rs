@@ -1,0 +1,384 @@
+//! Run evaluation from ground truth only: footsteps, velocity tracking and
+//! push recovery. Pure: fed one cycle at a time (GroundTruth, Command, Push),
+//! so the simulator, tests and replay all grade a run the same way.
+//!
+//! - A **footstep** is a foot touching down (contact after at least
+//!   `min_air` cycles in the air). Its vector is the landing sole's position
+//!   relative to the other sole, in that sole's heading frame; its step time
+//!   is the time since the previous touch-down.
+//! - A **velocity segment** starts whenever the commanded V changes. Its
+//!   achieved velocity is the mean CoM velocity in the trunk's heading frame
+//!   and the mean heading rate, skipping the segment's first `settle` seconds.
+//! - A push is **recovered** when the robot does not fall and, within
+//!   `recover_window` s, two consecutive footsteps are each within 10 % of the
+//!   undisturbed walk (the mean of the last steps before the push of the same
+//!   foot: footstep vector within 10 % of its length, step time within 10 %).
+//!   `steps_to_recover` counts the footsteps after the push before that pair.
+
+use capstep_interfaces::messages::{Command, GroundTruth, Push};
+use serde::{Deserialize, Serialize};
+
+/// How the run is graded.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EvalConfig {
+    /// Cycles a foot must be in the air before a contact counts as a footstep.
+    pub min_air: u32,
+    /// Seconds skipped at the start of each velocity segment.
+    pub settle: f64,
+    /// Seconds after a push within which it must be recovered.
+    pub recover_window: f64,
+    /// Relative tolerance of footsteps and step times.
+    pub tolerance: f64,
+    /// Footsteps before a push that make its undisturbed reference.
+    pub reference_steps: usize,
+}
+
+impl Default for EvalConfig {
+    fn default() -> Self {
+        Self {
+            min_air: 3,
+            settle: 2.0,
+            recover_window: 5.0,
+            tolerance: 0.1,
+            reference_steps: 4,
+        }
+    }
+}
+
+/// One footstep.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Footstep {
+    /// Touch-down time, s.
+    pub t: f64,
+    /// 0 left, 1 right.
+    pub foot: usize,
+    /// Landing position relative to the other sole, in its heading frame, m.
+    pub step: [f64; 2],
+    /// Time since the previous footstep, s (None for the first).
+    pub step_time: Option<f64>,
+}
+
+/// One velocity segment of the run.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct VelocitySegment {
+    pub from: f64,
+    pub to: f64,
+    pub commanded: [f64; 3],
+    /// Mean (vx, vy) in the heading frame, m/s, and heading rate, rad/s;
+    /// None when the segment is shorter than the settling time.
+    pub achieved: Option<[f64; 3]>,
+}
+
+/// The grade of one push.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct PushOutcome {
+    pub at: f64,
+    pub impulse: [f64; 3],
+    pub recovered: bool,
+    pub steps_to_recover: Option<usize>,
+}
+
+/// The grade of a run.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Evaluation {
+    pub steps: usize,
+    pub velocity: Vec<VelocitySegment>,
+    pub pushes: Vec<PushOutcome>,
+    #[serde(skip)]
+    pub footsteps: Vec<Footstep>,
+}
+
+#[derive(Debug, Clone, Copy)]
+struct Segment {
+    from: f64,
+    commanded: [f64; 3],
+    sum: [f64; 2],
+    n: u64,
+    yaw_start: Option<(f64, f64)>,
+    yaw_last: (f64, f64),
+}
+
+/// Grades a run cycle by cycle.
+#[derive(Debug, Clone)]
+pub struct Evaluator {
+    cfg: EvalConfig,
+    air: [u32; 2],
+    steps: Vec<Footstep>,
+    segments: Vec<VelocitySegment>,
+    current: Option<Segment>,
+    pushes: Vec<(f64, [f64; 3], usize)>,
+    yaw_unwrapped: Option<f64>,
+    last_t: f64,
+    fell_at: Option<f64>,
+}
+
+fn yaw_of(q: &[f64; 4]) -> f64 {
+    let [w, x, y, z] = *q;
+    (2.0 * (w * z + x * y)).atan2(1.0 - 2.0 * (y * y + z * z))
+}
+
+fn wrap(a: f64) -> f64 {
+    (a + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI
+}
+
+impl Evaluator {
+    pub fn new(cfg: EvalConfig) -> Self {
+        Self {
+            cfg,
+            air: [0; 2],
+            steps: Vec::new(),
+            segments: Vec::new(),
+            current: None,
+            pushes: Vec::new(),
+            yaw_unwrapped: None,
+            last_t: 0.0,
+            fell_at: None,
+        }
+    }
+
+    /// One cycle's ground truth, command in force and push.
+    pub fn observe(&mut self, g: &GroundTruth, cmd: &Command, push: &Push) {
+        let t = g.header.t;
+        self.last_t = t;
+        if g.fallen && self.fell_at.is_none() {
+            self.fell_at = Some(t);
+        }
+        if push.active {
+            self.pushes.push((t, push.impulse, self.steps.len()));
+        }
+        self.footsteps(g, t);
+        self.velocity(g, cmd, t);
+    }
+
+    fn footsteps(&mut self, g: &GroundTruth, t: f64) {
+        for foot in 0..2 {
+            if !g.contact[foot] {
+                self.air[foot] += 1;
+                continue;
+            }
+            if self.air[foot] >= self.cfg.min_air {
+                let other = 1 - foot;
+                let yaw = yaw_of(&g.foot_quat[other]);
+                let (s, c) = yaw.sin_cos();
+                let dx = g.foot_pos[foot][0] - g.foot_pos[other][0];
+                let dy = g.foot_pos[foot][1] - g.foot_pos[other][1];
+                let step_time = self.steps.last().map(|p| t - p.t);
+                self.steps.push(Footstep {
+                    t,
+                    foot,
+                    step: [c * dx + s * dy, -s * dx + c * dy],
+                    step_time,
+                });
+            }
+            self.air[foot] = 0;
+        }
+    }
+
+    fn velocity(&mut self, g: &GroundTruth, cmd: &Command, t: f64) {
+        let raw = yaw_of(&g.trunk_quat);
+        let yaw = match self.yaw_unwrapped {
+            Some(prev) => prev + wrap(raw - wrap(prev)),
+            None => raw,
+        };
+        self.yaw_unwrapped = Some(yaw);
+        if self.current.is_none_or(|s| s.commanded != cmd.v) {
+            self.close_segment(t);
+            self.current = Some(Segment {
+                from: t,
+                commanded: cmd.v,
+                sum: [0.0; 2],
+                n: 0,
+                yaw_start: None,
+                yaw_last: (t, yaw),
+            });
+        }
+        let settle = self.cfg.settle;
+        if let Some(seg) = self.current.as_mut() {
+            if t - seg.from >= settle {
+                let (s, c) = yaw.sin_cos();
+                let [vx, vy, _] = g.com_vel;
+                seg.sum[0] += c * vx + s * vy;
+                seg.sum[1] += -s * vx + c * vy;
+                seg.n += 1;
+                seg.yaw_start.get_or_insert((t, yaw));
+                seg.yaw_last = (t, yaw);
+            }
+        }
+    }
+
+    fn close_segment(&mut self, t: f64) {
+        if let Some(seg) = self.current.take() {
+            let achieved = match seg.yaw_start {
+                Some((t0, y0)) if seg.n > 1 && seg.yaw_last.0 > t0 => {
+                    let n = seg.n as f64;
+                    let rate = (seg.yaw_last.1 - y0) / (seg.yaw_last.0 - t0);
+                    Some([seg.sum[0] / n, seg.sum[1] / n, rate])
+                }
+                _ => None,
+            };
+            self.segments.push(VelocitySegment {
+                from: seg.from,
+                to: t,
+                commanded: seg.commanded,
+                achieved,
+            });
+        }
+    }
+
+    /// The grade, from everything observed.
+    pub fn finish(mut self) -> Evaluation {
+        let end = self.last_t;
+        self.close_segment(end);
+        let pushes = self
+            .pushes
+            .iter()
+            .map(|&(at, impulse, before)| self.grade_push(at, impulse, before))
+            .collect();
+        Evaluation {
+            steps: self.steps.len(),
+            velocity: self.segments,
+            pushes,
+            footsteps: self.steps,
+        }
+    }
+
+    fn grade_push(&self, at: f64, impulse: [f64; 3], before: usize) -> PushOutcome {
+        let tol = self.cfg.tolerance;
+        let n_ref = self.cfg.reference_steps;
+        let reference = |foot: usize| -> Option<([f64; 2], f64)> {
+            let prior: Vec<&Footstep> = self.steps[..before]
+                .iter()
+                .rev()
+                .filter(|s| s.foot == foot && s.step_time.is_some())
+                .take(n_ref / 2)
+                .collect();
+            if prior.is_empty() {
+                return None;
+            }
+            let n = prior.len() as f64;
+            let mut step = [0.0; 2];
+            let mut time = 0.0;
+            for s in &prior {
+                step[0] += s.step[0] / n;
+                step[1] += s.step[1] / n;
+                time += s.step_time.unwrap_or(0.0) / n;
+            }
+            Some((step, time))
+        };
+        let refs = [reference(0), reference(1)];
+        let good = |s: &Footstep| -> bool {
+            let (Some((r, rt)), Some(st)) = (refs[s.foot], s.step_time) else {
+                return false;
+            };
+            let err = (s.step[0] - r[0]).hypot(s.step[1] - r[1]);
+            err <= tol * r[0].hypot(r[1]) && (st - rt).abs() <= tol * rt
+        };
+        let deadline = at + self.cfg.recover_window;
+        let fell_in_time = self.fell_at.is_some_and(|f| f >= at);
+        let after: Vec<&Footstep> = self.steps[before..]
+            .iter()
+            .filter(|s| s.t > at && s.t <= deadline)
+            .collect();
+        let pair = after.windows(2).position(|w| good(w[0]) && good(w[1]));
+        let recovered = !fell_in_time && pair.is_some();
+        PushOutcome {
+            at,
+            impulse,
+            recovered,
+            steps_to_recover: if recovered { pair } else { None },
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use capstep_interfaces::messages::Header;
+
+    /// A synthetic walk on the spot: feet 0.16 m apart, alternating every
+    /// 0.5 s, each foot 0.2 s in the air before it lands.
+    fn walk(
+        ev: &mut Evaluator,
+        seconds: f64,
+        push_at: Option<f64>,
+        disturbed: impl Fn(usize) -> f64,
+    ) {
+        let dt = 0.01;
+        for k in 0..(seconds / dt) as u64 {
+            let t = k as f64 * dt;
+            let phase = t % 0.5;
+            let swing = (t / 0.5) as usize % 2;
+            let mut g = GroundTruth {
+                header: Header { k, t, stamp_ns: 0 },
+                trunk_quat: [1.0, 0.0, 0.0, 0.0],
+                foot_quat: [[1.0, 0.0, 0.0, 0.0]; 2],
+                contact: [true, true],
+                ..GroundTruth::default()
+            };
+            g.foot_pos[0] = [0.0, 0.08, 0.0];
+            g.foot_pos[1] = [0.0, -0.08, 0.0];
+            if phase > 0.1 && phase < 0.3 {
+                g.contact[swing] = false;
+            }
+            // The swing foot of swing number n lands at x = disturbed(n).
+            g.foot_pos[swing][0] = disturbed((t / 0.5) as usize);
+            let push = Push {
+                active: push_at.is_some_and(|p| (t - p).abs() < 0.5 * dt),
+                impulse: [1.0, 0.0, 0.0],
+                ..Push::default()
+            };
+            let cmd = Command {
+                v: if t < 4.0 { [0.0; 3] } else { [0.1, 0.0, 0.0] },
+                ..Command::default()
+            };
+            ev.observe(&g, &cmd, &push);
+        }
+    }
+
+    #[test]
+    fn counts_footsteps_and_their_timing() {
+        let mut ev = Evaluator::new(EvalConfig::default());
+        walk(&mut ev, 5.0, None, |_| 0.0);
+        let e = ev.finish();
+        // One touch-down per 0.5 s.
+        assert!((9..=10).contains(&e.steps), "steps {}", e.steps);
+        for s in e.footsteps.iter().skip(1) {
+            assert!((s.step_time.unwrap() - 0.5).abs() < 0.011, "{s:?}");
+            assert!((s.step[1].abs() - 0.16).abs() < 1e-12, "{s:?}");
+        }
+        // Two segments: V = 0 until 4 s, then 0.1 m/s.
+        assert_eq!(e.velocity.len(), 2);
+        assert_eq!(e.velocity[1].commanded, [0.1, 0.0, 0.0]);
+        assert!(e.velocity[1].achieved.is_none(), "shorter than settle");
+        assert_eq!(e.velocity[0].achieved, Some([0.0, 0.0, 0.0]));
+    }
+
+    #[test]
+    fn a_push_is_recovered_when_two_steps_are_back_within_tolerance() {
+        // The push comes in swing 6; swings 7 and 8 land 5 cm off.
+        let mut ev = Evaluator::new(EvalConfig::default());
+        walk(&mut ev, 9.0, Some(3.05), |n| {
+            if n == 7 || n == 8 {
+                0.05
+            } else {
+                0.0
+            }
+        });
+        let e = ev.finish();
+        assert_eq!(e.pushes.len(), 1);
+        assert!(e.pushes[0].recovered, "{:?}", e.pushes[0]);
+        // Swings 6 (in place), 7 and 8 come before the good pair 9, 10.
+        assert_eq!(e.pushes[0].steps_to_recover, Some(3));
+    }
+
+    #[test]
+    fn a_push_is_not_recovered_when_the_steps_stay_off() {
+        let mut ev = Evaluator::new(EvalConfig::default());
+        walk(&mut ev, 9.0, Some(3.05), |n| if n > 6 { 0.05 } else { 0.0 });
+        // (The off steps are relative to an in-place support foot, so each one
+        // differs from the reference by 5 cm, beyond 10 % of 0.16 m.)
+        let e = ev.finish();
+        assert!(!e.pushes[0].recovered);
+        assert_eq!(e.pushes[0].steps_to_recover, None);
+    }
+}
