@@ -11,6 +11,7 @@ use clap::{Parser, Subcommand};
 mod cmd;
 mod launch;
 mod logger;
+mod plot;
 mod replay;
 mod bus_probe;
 mod echo;
@@ -41,6 +42,8 @@ enum Cmd {
     BalanceEval(balance_eval::BalanceEvalArgs),
     /// Republish a log on the bus, or re-run a layer on it and compare (--verify).
     Replay(replay::ReplayArgs),
+    /// Draw the paper's Fig. 5 from a log: CoM, ZMP and footsteps over time.
+    Plot(plot::PlotArgs),
     /// End-to-end probes of the bus (for tests).
     #[command(subcommand, hide = true)]
     BusProbe(bus_probe::ProbeCmd),
@@ -76,6 +79,7 @@ fn main() -> ExitCode {
         Cmd::Echo(args) => echo::run(args),
         Cmd::BalanceEval(args) => balance_eval::run(args),
         Cmd::Replay(args) => replay::run(args),
+        Cmd::Plot(args) => plot::run(args),
         Cmd::BusProbe(cmd) => bus_probe::run(cmd),
     };
     match result {

@@ -106,3 +106,47 @@ fn a_lockstep_run_logs_every_cycle_and_python_mcap_decodes_it() {
     );
     assert_eq!(r["attachments"], serde_json::json!(["robot.urdf"]));
 }
+
+#[test]
+fn plot_draws_fig5_from_a_real_log_and_rejects_junk() {
+    let d = dir("plot");
+    let log = d.join("run.mcap");
+    let counts = run_pipeline("plot", &log, "1");
+    assert_eq!(counts["dropped"], 0);
+    let png = d.join("fig5.png");
+    let out = Command::new(common::EXE)
+        .args(["plot", log.to_str().unwrap(), "-o", png.to_str().unwrap()])
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{stdout} {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    // 1 s at 100 Hz: 101 cycles, less those before the estimator's first
+    // valid state.
+    let cycles: u64 = stdout
+        .split(" (")
+        .nth(1)
+        .and_then(|s| s.split(' ').next())
+        .and_then(|s| s.parse().ok())
+        .unwrap_or_else(|| panic!("{stdout}"));
+    assert!((95..=101).contains(&cycles), "{stdout}");
+    let bytes = std::fs::read(&png).unwrap();
+    assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n");
+    // Width and height from the IHDR chunk: the default 1400 x 900.
+    assert_eq!(u32::from_be_bytes(bytes[16..20].try_into().unwrap()), 1400);
+    assert_eq!(u32::from_be_bytes(bytes[20..24].try_into().unwrap()), 900);
+    assert!(bytes.len() > 20_000, "{} bytes", bytes.len());
+    // Not an MCAP file: a clear error, exit 2.
+    let junk = d.join("junk.mcap");
+    std::fs::write(&junk, [0u8; 100]).unwrap();
+    let out = Command::new(common::EXE)
+        .args(["plot", junk.to_str().unwrap(), "-o", png.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("not an MCAP file"));
+}
