@@ -45,6 +45,7 @@ fn main() {
         goal_from_measured: std::env::var("GOAL_FROM_MOTION").is_err(),
         step_height: envf("SH", 0.035),
         com_height: envf("H", 0.585),
+        contact_force: envf("CF", 40.0),
         ..MotionParams::default()
     };
     let env = |k: &str, d: f64| {
@@ -151,9 +152,15 @@ fn main() {
             }
             continue;
         }
-        if k % 10 == 0 || g.fallen {
-            println!("t={:.2} com=[{:.3} {:.3} {:.3}] trunk_quat=[{:.3} {:.3} {:.3}] ms.l={} st.l={} steps m={} e={} c_m=[{:.3} {:.3}] c_e=[{:.3} {:.3}] ff=[{:.0} {:.0}]",
-                g.header.t, g.com[0], g.com[1], g.com[2], g.trunk_quat[1], g.trunk_quat[2], g.trunk_quat[3], out.state.lambda, state.lambda, out.state.steps, state.steps, out.state.c[0], out.state.c[2], state.c[0], state.c[2], obs.sensors.foot_force[0], obs.sensors.foot_force[1]);
+        if k % std::env::var("EVERY")
+            .ok()
+            .and_then(|s| s.parse().ok())
+            .unwrap_or(10)
+            == 0
+            || g.fallen
+        {
+            println!("t={:.2} com=[{:.3} {:.3} {:.3}] trunk_quat=[{:.3} {:.3} {:.3}] ms.l={} st.l={} steps m={} e={} c_m=[{:.3} {:.3} {:.3} {:.3}] c_e=[{:.3} {:.3} {:.3} {:.3}] ff=[{:.0} {:.0}] T={:.3} z=[{:.3} {:.3}] pl={}",
+                g.header.t, g.com[0], g.com[1], g.com[2], g.trunk_quat[1], g.trunk_quat[2], g.trunk_quat[3], out.state.lambda, state.lambda, out.state.steps, state.steps, out.state.c[0], out.state.c[1], out.state.c[2], out.state.c[3], state.c[0], state.c[1], state.c[2], state.c[3], obs.sensors.foot_force[0], obs.sensors.foot_force[1], plan.t_step, plan.z[0], plan.z[1], plan.lambda);
         }
         if g.fallen {
             println!("FELL at {:.2}", g.header.t);

@@ -69,13 +69,14 @@ mod tests {
     #[test]
     fn bad_lines_are_reported_by_number_and_the_rest_go_on() {
         let input = concat!(
-            r#"{"lambda": 1, "com": [0, 0, 0.08, -0.2637]}"#,
+            // The nominal exchange state of V = 0, eqs. (10), (11): T = 2τ.
+            r#"{"lambda": 1, "com": [0, 0, 0.08, -0.26374574533405876]}"#,
             "\n",
             r#"{"lambda": 1, "com": [0, 0, 0.08], "v": [0, 0, 0]}"#,
             "\n\n",
             r#"{"params": {"sigmaa": 1}, "lambda": -1, "com": [0, 0, -0.08, 0.26]}"#,
             "\n",
-            r#"{"lambda": -1, "com": [0, 0, -0.08, 0.26]}"#,
+            r#"{"lambda": -1, "com": [0, 0, -0.08, 0.26374574533405876]}"#,
             "\n",
         );
         let (mut out, mut err) = (Vec::new(), Vec::new());
@@ -92,7 +93,7 @@ mod tests {
         for l in out.lines() {
             let v: serde_json::Value = serde_json::from_str(l).unwrap();
             assert!(
-                v["T"].as_f64().is_some_and(|t| (t - 0.4958).abs() < 1e-3),
+                v["T"].as_f64().is_some_and(|t| (t - 0.4958).abs() < 1e-4),
                 "{l}"
             );
         }

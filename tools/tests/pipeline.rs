@@ -1,0 +1,105 @@
+//! The walking pipeline, end to end: `capstep launch` starts the real
+//! estimator, balance, motion and simulator processes on the real bus, in
+//! lockstep, with the repository's launch.toml; the tests check the report.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use serde_json::Value;
+
+fn repo() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+/// Runs `capstep launch` on `scenario` (TOML text) and returns the exit code
+/// and the report.
+fn launch(name: &str, scenario: &str) -> (i32, Value) {
+    let dir = std::env::temp_dir().join(format!("capstep-pipeline-{name}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let scenario_path = dir.join("scenario.toml");
+    std::fs::write(&scenario_path, scenario).unwrap();
+    let report = dir.join("report.json");
+    let out = Command::new(env!("CARGO_BIN_EXE_capstep"))
+        .arg("launch")
+        .arg(repo().join("launch.toml"))
+        .arg("--lockstep")
+        .arg("--scenario")
+        .arg(&scenario_path)
+        .arg("--report")
+        .arg(&report)
+        .arg("--instance")
+        .arg(format!("pipe-{name}-{}", std::process::id()))
+        .output()
+        .expect("capstep launch runs");
+    let text = std::fs::read_to_string(&report).unwrap_or_else(|e| {
+        panic!(
+            "no report ({e}); stderr:\n{}",
+            String::from_utf8_lossy(&out.stderr)
+        )
+    });
+    let code = out.status.code().unwrap_or(-1);
+    (code, serde_json::from_str(&text).expect("report is JSON"))
+}
+
+fn f(v: &Value) -> f64 {
+    v.as_f64().unwrap_or(f64::NAN)
+}
+
+#[test]
+fn walks_on_the_spot_and_absorbs_a_push() {
+    let (code, r) = launch(
+        "short",
+        "duration = 8.0\n[[push]]\nat = 4.0\nimpulse = [2.0, 0.0, 0.0]\n",
+    );
+    assert_eq!(code, 0, "{r:#}");
+    assert_eq!(r["fell"], Value::Bool(false), "{r:#}");
+    assert_eq!(r["cycles"], 800);
+    assert_eq!(r["missed_deadlines"], 0);
+    // Walking: footsteps every 0.2-0.5 s.
+    let steps = r["steps"].as_u64().unwrap();
+    assert!((16..=40).contains(&steps), "steps {steps}");
+    // The push changed the robot's momentum by the impulse, within 1 %.
+    let p = &r["pushes"][0];
+    let dp = f(&p["momentum_change"][0]);
+    assert!((dp - 2.0).abs() < 0.02, "{p:#}");
+    // Walking on the spot stays on the spot: mean velocity small.
+    let seg = &r["velocity"][0];
+    let [vx, vy] = [f(&seg["achieved"][0]), f(&seg["achieved"][1])];
+    assert!(vx.abs() < 0.05 && vy.abs() < 0.05, "{seg:#}");
+    // Every process ended cleanly.
+    for p in r["processes"].as_array().unwrap() {
+        assert_eq!(p["code"], 0, "{p:#}");
+    }
+}
+
+#[test]
+fn survives_2_newton_seconds_from_8_directions_at_4_phases() {
+    // 32 pushes, 2 s apart; each push comes a quarter of the minimum step
+    // time later in its 2 s slot than the one before (cycling over 4
+    // offsets), so the pushes land at different phases of the step.
+    let mut scenario = String::from("duration = 68.0\n");
+    let mut i = 0;
+    for phase in 0..4 {
+        for dir in 0..8 {
+            let a = f64::from(dir) * std::f64::consts::FRAC_PI_4;
+            let at = 3.0 + 2.0 * f64::from(i) + 0.0625 * f64::from(phase);
+            scenario += &format!(
+                "[[push]]\nat = {at}\nimpulse = [{}, {}, 0.0]\n",
+                2.0 * a.cos(),
+                2.0 * a.sin()
+            );
+            i += 1;
+        }
+    }
+    let (code, r) = launch("pushes", &scenario);
+    assert_eq!(r["fell"], Value::Bool(false), "fell at {}", r["fall_time"]);
+    assert_eq!(code, 0);
+    let pushes = r["pushes"].as_array().unwrap();
+    assert_eq!(pushes.len(), 32);
+    for p in pushes {
+        let (j, dp) = (&p["impulse"], &p["momentum_change"]);
+        for k in 0..2 {
+            assert!((f(&dp[k]) - f(&j[k])).abs() < 0.02, "{p:#}");
+        }
+    }
+}
