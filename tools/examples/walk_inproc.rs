@@ -1,5 +1,19 @@
-//! Tuning harness: the whole pipeline's pure cores in one process (no bus),
-//! driving the rapier simulator. `cargo run --release --example walk_inproc -- [open|closed] [vx vy vθ] [seconds]`
+//! Tuning harness: the pipeline's pure cores (estimator, balance layer,
+//! motion) driving the rapier simulator in one process, without the bus, for
+//! quick parameter sweeps. It is not the pipeline: the real thing is
+//! `capstep launch`.
+//!
+//! `cargo run --release --example walk_inproc -- [open|closed] [VX VY VTHETA] [SECONDS]`
+//!
+//! Knobs (environment): simulator `KP`, `KD`, `MU` (friction), `ITER`
+//! (solver iterations); balance `C`, `ALPHA`, `DELTA`, `TMIN`, `ZY` (lateral
+//! ZMP bound), `ZXB`/`ZXF` (sagittal ZMP bounds); motion `XI`, `SH` (step
+//! height), `H` (CoM height), `CF` (early-contact force), `GOAL_FROM_MOTION`
+//! (place the swing foot from the motion pendulum); `FWD` (forward the
+//! measured state by this latency, s); `PUSHES="t,x,y,z;..."` (N·s in W).
+//! Output: `STEPS=1` prints one line per support exchange, else every
+//! `EVERY` cycles (default 10); the last line sums up tracking errors, foot
+//! tilt and slip, and λ disagreements.
 use capstep_balance::controller::Balance;
 use capstep_balance::layer::BalanceLayer;
 use capstep_balance::params::Params as BalanceParams;
@@ -89,7 +103,16 @@ fn main() {
     let mut prev_foot: Option<[[f64; 3]; 2]> = None;
     let n = (secs / sim.period()) as u64;
     for k in 0..n {
-        let state = est.step(&obs.sensors);
+        let mut state = est.step(&obs.sensors);
+        // FWD=L: forward the measured state by L s along the LIP (latency).
+        let fwd = envf("FWD", 0.0);
+        if fwd > 0.0 {
+            for a in [0, 2] {
+                let (x, v) = capstep_model::lip::propagate(bp.c, state.c[a], state.c[a + 1], fwd);
+                state.c[a] = x;
+                state.c[a + 1] = v;
+            }
+        }
         let cmd = Command {
             header: obs.sensors.header,
             v,
