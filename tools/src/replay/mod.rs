@@ -7,6 +7,7 @@
 //! flags. A damaged log (truncated, corrupted, not finalized) replays what is
 //! readable and says where it ends.
 
+pub mod compare;
 pub mod leaves;
 pub mod publish;
 pub mod read;
@@ -80,21 +81,34 @@ fn verify_cmd(log: &Log, layer: Layer, repeat: u32) -> anyhow::Result<ExitCode> 
         if repeat > 1 { format!(" per pass, {repeat} passes") } else { String::new() },
         o.decode.as_secs_f64() * 1e3
     );
-    for n in &o.notes {
-        println!("note: {n}");
-    }
-    if o.identical() {
-        println!("identical: {summary}");
-        Ok(ExitCode::SUCCESS)
+    let mut lines: Vec<String> = o.notes.iter().map(|n| format!("note: {n}")).collect();
+    let identical = o.identical();
+    if identical {
+        lines.push(format!("identical: {summary}"));
     } else {
-        println!("DIFFERENT: {summary}");
-        for c in &o.compares {
-            for line in c.report() {
-                println!("{line}");
-            }
-        }
-        Ok(ExitCode::from(exit::FAILED))
+        lines.push(format!("DIFFERENT: {summary}"));
+        lines.extend(o.compares.iter().flat_map(|c| c.report()));
     }
+    print_lines(&lines)?;
+    Ok(ExitCode::from(if identical {
+        exit::OK
+    } else {
+        exit::FAILED
+    }))
+}
+
+/// Writes `lines` to stdout; a closed pipe (`| head`) is not an error.
+fn print_lines(lines: &[String]) -> anyhow::Result<()> {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    for l in lines {
+        match writeln!(out, "{l}") {
+            Ok(()) => {}
+            Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => return Ok(()),
+            Err(e) => return Err(e.into()),
+        }
+    }
+    Ok(())
 }
 
 fn publish_cmd(log: &Log, args: &ReplayArgs) -> anyhow::Result<ExitCode> {

@@ -22,9 +22,8 @@ use capstep_interfaces::{Command, JointTargets, MotionState, Sensors, State, Ste
 use capstep_model::robot::Robot;
 use capstep_motion::{MotionCore, MotionInput, MotionParams};
 use serde::de::DeserializeOwned;
-use serde::Serialize;
 
-use super::leaves::{leaves, names, Leaf};
+pub use super::compare::Compare;
 use super::read::Log;
 use crate::logger::meta;
 
@@ -34,124 +33,6 @@ pub enum Layer {
     Estimator,
     Balance,
     Motion,
-}
-
-/// The first difference of an output topic.
-#[derive(Debug, Clone)]
-pub struct First {
-    pub k: u64,
-    pub field: usize,
-    pub logged: Leaf,
-    pub recomputed: Leaf,
-    /// Fields that differ in that cycle.
-    pub fields_differing: usize,
-}
-
-/// Comparison of one output topic over the run.
-#[derive(Debug, Clone)]
-pub struct Compare {
-    pub topic: &'static str,
-    /// Field paths, filled when the first difference is found.
-    pub fields: Vec<String>,
-    /// Largest |logged − recomputed| of each field.
-    pub max_dev: Vec<f64>,
-    /// Cycles in which each field differed.
-    pub differ: Vec<u64>,
-    pub first: Option<First>,
-    pub compared: u64,
-    pub differing_cycles: u64,
-    a: Vec<Leaf>,
-    b: Vec<Leaf>,
-}
-
-impl Compare {
-    fn new(topic: &'static str) -> Self {
-        Self {
-            topic,
-            fields: Vec::new(),
-            max_dev: Vec::new(),
-            differ: Vec::new(),
-            first: None,
-            compared: 0,
-            differing_cycles: 0,
-            a: Vec::with_capacity(64),
-            b: Vec::with_capacity(64),
-        }
-    }
-
-    /// True when the outputs are identical, bit for bit; records nothing.
-    pub fn same<T: Serialize>(&mut self, logged: &T, recomputed: &T) -> anyhow::Result<bool> {
-        leaves(logged, &mut self.a)?;
-        leaves(recomputed, &mut self.b)?;
-        Ok(self.a == self.b)
-    }
-
-    /// Compares cycle `k`'s logged and recomputed outputs.
-    pub fn check<T: Serialize>(
-        &mut self,
-        k: u64,
-        logged: &T,
-        recomputed: &T,
-    ) -> anyhow::Result<()> {
-        self.compared += 1;
-        leaves(logged, &mut self.a)?;
-        leaves(recomputed, &mut self.b)?;
-        if self.a == self.b {
-            return Ok(());
-        }
-        if self.fields.is_empty() {
-            self.fields = names(logged)?;
-            self.max_dev = vec![0.0; self.fields.len()];
-            self.differ = vec![0; self.fields.len()];
-        }
-        self.differing_cycles += 1;
-        let mut n = 0;
-        for (i, (x, y)) in self.a.iter().zip(&self.b).enumerate() {
-            if x != y {
-                n += 1;
-                self.differ[i] += 1;
-                self.max_dev[i] = self.max_dev[i].max(x.deviation(*y));
-                if self.first.is_none() {
-                    self.first = Some(First {
-                        k,
-                        field: i,
-                        logged: *x,
-                        recomputed: *y,
-                        fields_differing: 0,
-                    });
-                }
-            }
-        }
-        if let Some(f) = self.first.as_mut().filter(|f| f.k == k) {
-            f.fields_differing = n;
-        }
-        Ok(())
-    }
-
-    /// Human-readable lines about the differences (empty when identical).
-    pub fn report(&self) -> Vec<String> {
-        let Some(f) = &self.first else {
-            return Vec::new();
-        };
-        let mut out = vec![
-            format!(
-                "{}: {} of {} cycles differ; first at cycle k = {}, field {} ({} field(s) differ in that cycle)",
-                self.topic, self.differing_cycles, self.compared, f.k, self.fields[f.field], f.fields_differing
-            ),
-            format!("  logged:     {}", f.logged),
-            format!("  recomputed: {}", f.recomputed),
-            "  max |logged - recomputed| per differing field (cycles differing):".to_owned(),
-        ];
-        for (i, name) in self.fields.iter().enumerate() {
-            if self.differ[i] > 0 {
-                out.push(format!(
-                    "    {name:<24} {:<12.6e} ({})",
-                    self.max_dev[i], self.differ[i]
-                ));
-            }
-        }
-        out
-    }
 }
 
 /// What a verification found.
@@ -242,21 +123,40 @@ pub fn verify(log: &Log, layer: Layer, repeat: u32) -> anyhow::Result<Outcome> {
                 })
                 .collect();
             let decode = t0.elapsed();
-            run_passes(layer, passes, decode, inputs.len(), |first| {
+            let notes = std::cell::RefCell::new(Vec::new());
+            let mut o = run_passes(layer, passes, decode, inputs.len(), |first| {
                 let balance =
                     Balance::new(p).map_err(|e| anyhow::anyhow!("balance params: {e}"))?;
                 let mut layer = BalanceLayer::new(balance);
                 let mut c = Compare::new("/step_plan");
                 let mut missing = 0;
+                let mut inferred = Inferred::default();
                 for (s, cmd, l) in &inputs {
-                    let out = layer.step(s, cmd.as_ref());
-                    match l {
-                        Some(l) => c.check(s.header.k, l, &out)?,
-                        None => missing += 1,
+                    let Some(l) = l else {
+                        layer.step(s, cmd.as_ref());
+                        missing += 1;
+                        continue;
+                    };
+                    let before = layer.clone();
+                    let mut out = layer.step(s, cmd.as_ref());
+                    let mut mask = 0;
+                    if cmd.is_some() && !c.same(l, &out)? {
+                        let mut trial = before;
+                        let o = trial.step(s, None);
+                        if c.same(l, &o)? {
+                            (layer, out, mask) = (trial, o, NO_COMMAND);
+                        }
                     }
+                    inferred.count(mask);
+                    c.check(s.header.k, l, &out)?;
+                }
+                if first {
+                    *notes.borrow_mut() = inferred.notes();
                 }
                 Ok((vec![c], missing, first))
-            })
+            })?;
+            o.notes = notes.into_inner();
+            Ok(o)
         }
         Layer::Motion => {
             let p: MotionParams = params(log, "motion")?;
@@ -300,52 +200,95 @@ pub fn verify(log: &Log, layer: Layer, repeat: u32) -> anyhow::Result<Outcome> {
             let mut o = run_passes(layer, passes, decode, inputs.len(), |first| {
                 let balance =
                     Balance::new(bp).map_err(|e| anyhow::anyhow!("balance params: {e}"))?;
-                let mut core = MotionCore::new(p, balance, 1.0 / hz, Robot::builtin());
+                let core = MotionCore::new(p, balance, 1.0 / hz, Robot::builtin());
                 let mut ct = Compare::new("/joint_targets");
                 let mut cm = Compare::new("/motion_state");
                 let mut missing = 0;
-                let mut v = [0.0; 3];
                 let mut inferred = Inferred::default();
+                // The states the node may be in (core, latched V): more than
+                // one only after a command change that the node may have
+                // seen a cycle late, until the outputs tell them apart.
+                let mut candidates = vec![(core, [0.0f64; 3])];
                 for (s, cmd, state, plan, logged) in &inputs {
-                    if let Some(c) = cmd {
-                        v = c.v;
-                    }
                     let plan = if p.open_loop { None } else { *plan };
-                    let input = |measured: Option<State>, plan: Option<StepPlan>| MotionInput {
+                    let input = |mask: u8, v: [f64; 3]| MotionInput {
                         header: s.header,
-                        plan,
-                        measured,
-                        v,
+                        plan: plan.filter(|_| mask & NO_PLAN == 0),
+                        measured: state.filter(|_| mask & NO_STATE == 0),
+                        v: match cmd {
+                            Some(c) if mask & NO_COMMAND == 0 => c.v,
+                            _ => v,
+                        },
                         foot_force: s.foot_force,
                     };
                     let Some((jt, ms)) = logged else {
-                        core.step(&input(*state, plan));
+                        for (core, v) in &mut candidates {
+                            let i = input(0, *v);
+                            core.step(&i);
+                            *v = i.v;
+                        }
                         missing += 1;
                         continue;
                     };
-                    // The node takes State[k] and StepPlan[k] only if they
-                    // have arrived in time: try the logged inputs first, then
-                    // the node's fallbacks without them.
-                    let before = core.clone();
-                    let mut out = core.step(&input(*state, plan));
-                    let mut variant = 0;
-                    if !(ct.same(jt, &out.targets)? && cm.same(ms, &out.state)?) {
-                        let alternatives = [(None, plan), (*state, None), (None, None)];
-                        for (i, (m, pl)) in alternatives.into_iter().enumerate() {
-                            if m.is_some() == state.is_some() && pl.is_some() == plan.is_some() {
-                                continue; // the input already tried
+                    let present = [
+                        (state.is_some(), NO_STATE),
+                        (plan.is_some(), NO_PLAN),
+                        (cmd.is_some(), NO_COMMAND),
+                    ]
+                    .into_iter()
+                    .filter(|(p, _)| *p)
+                    .fold(0, |acc, (_, bit)| acc | bit);
+                    let mut next = Vec::new();
+                    let mut chosen = None;
+                    for (core, v) in &candidates {
+                        let changed = cmd.is_some_and(|c| c.v != *v);
+                        // When V changes, the node may take it this cycle or
+                        // later: keep the first match of each.
+                        let (mut with_cmd, mut without_cmd) = (false, false);
+                        let masks = std::iter::once(0).chain(MASKS);
+                        for m in masks.filter(|m| m & !present == 0) {
+                            let drops_cmd = m & NO_COMMAND != 0;
+                            if drops_cmd && !changed {
+                                continue; // same input as without the flag
                             }
-                            let mut trial = before.clone();
-                            let o = trial.step(&input(m, pl));
+                            if (drops_cmd && without_cmd) || (!drops_cmd && with_cmd) {
+                                continue;
+                            }
+                            let mut trial = core.clone();
+                            let i = input(m, *v);
+                            let o = trial.step(&i);
                             if ct.same(jt, &o.targets)? && cm.same(ms, &o.state)? {
-                                core = trial;
-                                out = o;
-                                variant = i + 1;
-                                break;
+                                chosen.get_or_insert((o, m));
+                                next.push((trial, i.v));
+                                with_cmd |= !drops_cmd || !changed;
+                                without_cmd |= drops_cmd || !changed;
+                                if with_cmd && without_cmd {
+                                    break;
+                                }
                             }
                         }
                     }
-                    inferred.count(variant);
+                    // Bounded: the hypotheses of an early take of the new V
+                    // come first, the one that has not taken it yet last.
+                    if next.len() > MAX_CANDIDATES {
+                        let last = next.pop();
+                        next.truncate(MAX_CANDIDATES - 1);
+                        next.extend(last);
+                    }
+                    let (out, mask) = match chosen {
+                        Some(c) => c,
+                        None => {
+                            // No input reproduces the log: report the
+                            // difference with the full input, go on from it.
+                            let (mut core, v) = candidates.swap_remove(0);
+                            let i = input(0, v);
+                            let o = core.step(&i);
+                            next = vec![(core, i.v)];
+                            (o, 0)
+                        }
+                    };
+                    candidates = next;
+                    inferred.count(mask);
                     ct.check(s.header.k, jt, &out.targets)?;
                     cm.check(s.header.k, ms, &out.state)?;
                 }
@@ -360,47 +303,54 @@ pub fn verify(log: &Log, layer: Layer, repeat: u32) -> anyhow::Result<Outcome> {
     }
 }
 
-/// Which inputs the motion node had in each cycle, as inferred.
+/// Input masks: which of a cycle's logged inputs a node ran without.
+const NO_STATE: u8 = 1;
+const NO_PLAN: u8 = 2;
+const NO_COMMAND: u8 = 4;
+/// Motion states verify follows at once after a command change.
+const MAX_CANDIDATES: usize = 16;
+/// The masks to try after the full input, fewest inputs missing first.
+const MASKS: [u8; 7] = [1, 2, 4, 3, 5, 6, 7];
+
+/// Which inputs a node ran without, as inferred: a node takes State[k],
+/// StepPlan[k] and Command[k] only if they have arrived when it looks, so
+/// when the full input does not reproduce the logged output, verify tries
+/// the node's fallbacks without them (fewest missing first) and counts
+/// the one that does.
 #[derive(Debug, Default)]
 struct Inferred {
-    without_state: u64,
-    without_plan: u64,
-    without_both: u64,
+    by_mask: [u64; 8],
 }
 
 impl Inferred {
-    fn count(&mut self, variant: usize) {
-        match variant {
-            1 => self.without_state += 1,
-            2 => self.without_plan += 1,
-            3 => self.without_both += 1,
-            _ => {}
-        }
+    fn count(&mut self, mask: u8) {
+        self.by_mask[usize::from(mask & 7)] += 1;
     }
 
     fn notes(&self) -> Vec<String> {
         let mut out = Vec::new();
-        for (n, what) in [
-            (
-                self.without_state,
-                "without State[k] (not yet arrived when the node took it)",
-            ),
-            (
-                self.without_plan,
-                "without StepPlan[k] (past the plan deadline: inner loop)",
-            ),
-            (self.without_both, "without State[k] and StepPlan[k]"),
-        ] {
-            if n > 0 {
-                out.push(format!(
-                    "the motion node ran {n} cycle(s) {what}; verified with that input"
-                ));
+        for (mask, n) in self.by_mask.iter().enumerate().skip(1) {
+            if *n == 0 {
+                continue;
             }
+            let m = mask as u8;
+            let names: Vec<&str> = [
+                (NO_STATE, "State[k]"),
+                (NO_PLAN, "StepPlan[k]"),
+                (NO_COMMAND, "Command[k]"),
+            ]
+            .into_iter()
+            .filter(|(b, _)| m & b != 0)
+            .map(|(_, n)| n)
+            .collect();
+            out.push(format!(
+                "the node ran {n} cycle(s) without {} (not yet arrived when it took its inputs); verified with that input",
+                names.join(" and ")
+            ));
         }
         out
     }
 }
-
 type Pass = anyhow::Result<(Vec<Compare>, u64, bool)>;
 
 fn run_passes(
