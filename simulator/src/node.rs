@@ -211,7 +211,7 @@ pub fn run(args: Args) -> Result<ExitCode, NodeError> {
         missed_deadlines: tally.missed,
         bad_targets: tally.bad_targets,
         trunk_drift: tally.drift,
-        latency: LatencyReport::from_ns(&tally.latency_ns),
+        latency_us: LatencyReport::from_ns(&tally.latency_ns),
         pushes: sim
             .pushes()
             .iter()

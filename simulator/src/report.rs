@@ -45,9 +45,9 @@ impl PushReport {
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct LatencyReport {
     pub samples: usize,
-    pub p50_us: Option<f64>,
-    pub p99_us: Option<f64>,
-    pub max_us: Option<f64>,
+    pub p50: Option<f64>,
+    pub p99: Option<f64>,
+    pub max: Option<f64>,
 }
 
 impl LatencyReport {
@@ -65,9 +65,9 @@ impl LatencyReport {
         };
         Self {
             samples: v.len(),
-            p50_us: rank(0.50),
-            p99_us: rank(0.99),
-            max_us: v.last().map(|&x| x as f64 / 1e3),
+            p50: rank(0.50),
+            p99: rank(0.99),
+            max: v.last().map(|&x| x as f64 / 1e3),
         }
     }
 }
@@ -99,7 +99,8 @@ pub struct Report {
     pub bad_targets: u64,
     /// Largest horizontal distance of the trunk from its start, m.
     pub trunk_drift: f64,
-    pub latency: LatencyReport,
+    /// Sensors → JointTargets latency, µs.
+    pub latency_us: LatencyReport,
     pub pushes: Vec<PushReport>,
     /// Footsteps (touch-downs seen in the ground truth).
     pub steps: usize,
@@ -118,14 +119,11 @@ mod tests {
         let ns: Vec<u64> = (1..=100).rev().map(|x| x * 1000).collect();
         let r = LatencyReport::from_ns(&ns);
         assert_eq!(r.samples, 100);
-        assert_eq!(r.p50_us, Some(50.0));
-        assert_eq!(r.p99_us, Some(99.0));
-        assert_eq!(r.max_us, Some(100.0));
+        assert_eq!(r.p50, Some(50.0));
+        assert_eq!(r.p99, Some(99.0));
+        assert_eq!(r.max, Some(100.0));
         let r = LatencyReport::from_ns(&[7000]);
-        assert_eq!(
-            (r.p50_us, r.p99_us, r.max_us),
-            (Some(7.0), Some(7.0), Some(7.0))
-        );
-        assert_eq!(LatencyReport::from_ns(&[]).p50_us, None);
+        assert_eq!((r.p50, r.p99, r.max), (Some(7.0), Some(7.0), Some(7.0)));
+        assert_eq!(LatencyReport::from_ns(&[]).p50, None);
     }
 }

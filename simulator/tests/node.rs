@@ -87,9 +87,9 @@ fn lockstep_steps_once_per_joint_targets_and_measures_latency() {
     assert_eq!(answered, 101);
     assert_eq!(r["fell"], Value::Bool(false));
     assert_eq!(r["missed_deadlines"], 0);
-    assert_eq!(r["latency"]["samples"], 100);
-    let p50 = r["latency"]["p50_us"].as_f64().unwrap();
-    let max = r["latency"]["max_us"].as_f64().unwrap();
+    assert_eq!(r["latency_us"]["samples"], 100);
+    let p50 = r["latency_us"]["p50"].as_f64().unwrap();
+    let max = r["latency_us"]["max"].as_f64().unwrap();
     assert!(p50 > 0.0 && p50 <= max, "p50 {p50} µs, max {max} µs");
 }
 

@@ -604,7 +604,7 @@ fn the_repository_launch_file_runs_the_whole_pipeline_with_a_log() {
     assert_eq!(rep["cycles"], 100);
     assert_eq!(rep["missed_deadlines"], 0);
     // Every controller cycle came back: the latency has one sample per cycle.
-    assert_eq!(rep["latency"]["samples"], 100, "{rep}");
+    assert_eq!(rep["latency_us"]["samples"], 100, "{rep}");
     let names: Vec<_> = rep["processes"]
         .as_array()
         .unwrap()

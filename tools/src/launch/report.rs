@@ -12,7 +12,7 @@ use serde::{Deserialize, Serialize};
 use super::config::Mode;
 
 /// What the simulator reports at the end of its run (`--report`): the fields
-/// the launcher acts on are typed; every other field (latency, wall time,
+/// the launcher acts on are typed; every other field (latency_us, wall time,
 /// sim speed, ...) is kept in `extra` and written through unchanged.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SimReport {
@@ -119,7 +119,7 @@ mod tests {
     fn sim_fields_pass_through_and_extras_survive() {
         let sim: SimReport = serde_json::from_str(
             r#"{"fell":true,"fall_time":2.5,"sim_time":2.5,"cycles":250,"missed_deadlines":3,
-                "latency":{"p50_us":12.0},"pushes":[{"at":1.0,"impulse":[1,0,0]}],"seed":7,
+                "latency_us":{"p50":12.0},"pushes":[{"at":1.0,"impulse":[1,0,0]}],"seed":7,
                 "mode":"lockstep"}"#,
         )
         .unwrap();
@@ -144,7 +144,7 @@ mod tests {
         let j = serde_json::to_value(&r).unwrap();
         assert_eq!(j["fell"], serde_json::json!(true));
         assert_eq!(j["seed"], serde_json::json!(7));
-        assert_eq!(j["latency"]["p50_us"], serde_json::json!(12.0));
+        assert_eq!(j["latency_us"]["p50"], serde_json::json!(12.0));
         assert_eq!(j["mode"], serde_json::json!("lockstep"));
         assert_eq!(j["launch"]["mode"], serde_json::json!("lockstep"));
         assert_eq!(j["pushes"][0]["impulse"][0], serde_json::json!(1));
