@@ -158,14 +158,20 @@ where
             .y_desc(format!("{} [m]", &name[name.len() - 1..]))
             .label_style((FAMILY, 14))
             .draw()?;
-        for &(t, impulse) in &fig.pushes {
-            chart
-                .draw_series(LineSeries::new([(t, lo), (t, hi)], PUSH.stroke_width(3)))?
-                .label(format!(
-                    "push ({:.1}, {:.1}, {:.1}) N·s",
-                    impulse[0], impulse[1], impulse[2]
-                ))
-                .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], PUSH.stroke_width(3)));
+        for (i, &(t, impulse)) in fig.pushes.iter().enumerate() {
+            let line =
+                chart.draw_series(LineSeries::new([(t, lo), (t, hi)], PUSH.stroke_width(3)))?;
+            if i == 0 {
+                line.label("push, impulse (x, y) N·s in W")
+                    .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], PUSH.stroke_width(3)));
+            }
+            if axis == 0 {
+                chart.draw_series(std::iter::once(Text::new(
+                    format!("({:.0}, {:.0})", impulse[0], impulse[1]),
+                    (t, hi),
+                    (FAMILY, 13).into_font().color(&BLACK),
+                )))?;
+            }
         }
         for (series, color, label) in [
             (&fig.com[axis], COM, "CoM c"),
@@ -178,7 +184,9 @@ where
             chart
                 .draw_series(LineSeries::new(
                     series.iter().copied(),
-                    color.stroke_width(2),
+                    // 1 px: plotters draws wide lines with near-vertical
+                    // segments (the jumps at a support exchange) as spikes.
+                    color.stroke_width(1),
                 ))?
                 .label(label)
                 .legend(move |(x, y)| {
