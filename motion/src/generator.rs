@@ -165,41 +165,15 @@ impl MotionCore {
                     && m.c.iter().all(|v| v.is_finite())
             })
             .map(|m| m.c);
-        // The balance process's plan counts only if made for our support leg;
-        // otherwise (inner loop, balance missing) run the law on our own state.
-        let external = input.plan.filter(|p| {
-            !self.params.open_loop && p.valid && p.lambda == self.lambda && plan_is_finite(p)
-        });
-        let plan = match external {
-            Some(p) => Plan {
-                z: p.z,
-                t: p.t_step,
-                f: p.f,
-                f_theta: p.f_theta,
-            },
-            None => {
-                let out = self.balance.step(BalanceInput {
-                    c: self.c,
-                    lambda: self.lambda,
-                    v: input.v,
-                    elapsed: Some(self.t_since),
-                });
-                Plan {
-                    z: out.z,
-                    t: out.t_used,
-                    f: out.f,
-                    f_theta: out.f_theta,
-                }
-            }
-        };
+        let (plan, external) = self.choose_plan(input);
         self.z = plan.z;
         self.t_rem = plan.t.max(0.0);
         // F is relative to the CoM at T, eqs. (21), (24): predicted from the
         // measured state when the plan is the balance process's (it planned
         // from that state), else from the motion pendulum.
         let [zx, zy] = plan.z;
-        let base = match (external, measured) {
-            (Some(_), Some(m)) if self.params.goal_from_measured => m,
+        let base = match measured {
+            Some(m) if external && self.params.goal_from_measured => m,
             _ => self.c,
         };
         let cx = lip::propagate(c_const, base[0] - zx, base[1], self.t_rem).0 + zx;
@@ -261,7 +235,44 @@ impl MotionCore {
             },
             state: self.state(input.header),
             ik_clamped,
-            inner_loop: external.is_none(),
+            inner_loop: !external,
+        }
+    }
+
+    /// This cycle's step parameters and whether they are the balance
+    /// process's. Its plan counts only if made for our support leg; otherwise
+    /// (inner loop, balance missing or late) the law runs on our own state.
+    fn choose_plan(&mut self, input: &MotionInput) -> (Plan, bool) {
+        let external = input.plan.filter(|p| {
+            !self.params.open_loop && p.valid && p.lambda == self.lambda && plan_is_finite(p)
+        });
+        match external {
+            Some(p) => (
+                Plan {
+                    z: p.z,
+                    t: p.t_step,
+                    f: p.f,
+                    f_theta: p.f_theta,
+                },
+                true,
+            ),
+            None => {
+                let out = self.balance.step(BalanceInput {
+                    c: self.c,
+                    lambda: self.lambda,
+                    v: input.v,
+                    elapsed: Some(self.t_since),
+                });
+                (
+                    Plan {
+                        z: out.z,
+                        t: out.t_used,
+                        f: out.f,
+                        f_theta: out.f_theta,
+                    },
+                    false,
+                )
+            }
         }
     }
 
