@@ -5,6 +5,7 @@ use std::time::Duration;
 
 use anyhow::{anyhow, Context};
 use capstep_interfaces::bus::{Bus, InstanceName, DEFAULT_INSTANCE};
+use capstep_interfaces::config::params_from_json;
 use capstep_interfaces::messages::{Command, State, StepPlan};
 
 use crate::controller::Balance;
@@ -24,10 +25,7 @@ pub struct Args {
 
 /// Runs the balance process until stopped (SIGINT/SIGTERM).
 pub fn run(args: Args) -> anyhow::Result<()> {
-    let params: Params = match &args.params_json {
-        Some(j) => serde_json::from_str(j).context("--params-json")?,
-        None => Params::default(),
-    };
+    let params: Params = params_from_json(args.params_json.as_deref()).context("--params-json")?;
     let balance = Balance::new(params).map_err(|e| anyhow!("balance params: {e}"))?;
     let mut layer = BalanceLayer::new(balance);
     let bus = Bus::open(&InstanceName::new(&args.instance)?, "balance")?;

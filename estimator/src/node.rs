@@ -5,6 +5,7 @@ use std::time::Duration;
 
 use anyhow::{anyhow, Context};
 use capstep_interfaces::bus::{Bus, InstanceName, DEFAULT_INSTANCE};
+use capstep_interfaces::config::params_from_json;
 use capstep_interfaces::messages::{Sensors, State};
 use capstep_model::robot::Robot;
 
@@ -23,10 +24,7 @@ pub struct Args {
 
 /// Runs the estimator process until stopped (SIGINT/SIGTERM).
 pub fn run(args: Args) -> anyhow::Result<()> {
-    let params: Params = match &args.params_json {
-        Some(j) => serde_json::from_str(j).context("--params-json")?,
-        None => Params::default(),
-    };
+    let params: Params = params_from_json(args.params_json.as_deref()).context("--params-json")?;
     let mut estimator =
         Estimator::new(Robot::builtin(), params).map_err(|e| anyhow!("estimator params: {e}"))?;
     let bus = Bus::open(&InstanceName::new(&args.instance)?, "estimator")?;

@@ -374,6 +374,15 @@ fn kind(v: &DeValue<'_>) -> &'static str {
     }
 }
 
+/// A layer's parameters from its node's `--params-json` (the launch file's
+/// table, which the launcher validated with file, line and key), or the
+/// layer's defaults without one.
+pub fn params_from_json<T: serde::de::DeserializeOwned + Default>(
+    json: Option<&str>,
+) -> Result<T, serde_json::Error> {
+    json.map_or_else(|| Ok(T::default()), serde_json::from_str)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

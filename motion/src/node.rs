@@ -10,6 +10,7 @@ use anyhow::{bail, Context};
 use capstep_balance::controller::Balance;
 use capstep_balance::params::Params as BalanceParams;
 use capstep_interfaces::bus::{Bus, InstanceName, Wake, DEFAULT_INSTANCE};
+use capstep_interfaces::config::params_from_json;
 use capstep_interfaces::messages::{Command, JointTargets, MotionState, Sensors, State, StepPlan};
 use capstep_model::robot::Robot;
 
@@ -51,16 +52,6 @@ pub struct Args {
     pub lockstep_timeout: f64,
 }
 
-fn parse<T: serde::de::DeserializeOwned + Default>(
-    json: &Option<String>,
-    what: &str,
-) -> anyhow::Result<T> {
-    match json {
-        Some(j) => serde_json::from_str(j).with_context(|| format!("{what}: bad JSON")),
-        None => Ok(T::default()),
-    }
-}
-
 /// Runs the motion process until stopped (SIGINT/SIGTERM).
 pub fn run(args: Args) -> anyhow::Result<()> {
     if !(args.control_hz.is_finite() && args.control_hz > 0.0) {
@@ -75,15 +66,15 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if !(args.lockstep_timeout.is_finite() && args.lockstep_timeout >= 0.0) {
         bail!("--lockstep-timeout must be a finite number >= 0");
     }
-    let params: MotionParams = parse(&args.params_json, "--params-json")?;
+    let params: MotionParams =
+        params_from_json(args.params_json.as_deref()).context("--params-json")?;
     params
         .validate()
         .map_err(|e| anyhow::anyhow!("motion params: {e}"))?;
-    let balance = Balance::new(parse::<BalanceParams>(
-        &args.balance_params_json,
-        "--balance-params-json",
-    )?)
-    .map_err(|e| anyhow::anyhow!("balance params: {e}"))?;
+    let balance_params: BalanceParams =
+        params_from_json(args.balance_params_json.as_deref()).context("--balance-params-json")?;
+    let balance =
+        Balance::new(balance_params).map_err(|e| anyhow::anyhow!("balance params: {e}"))?;
     let dt = 1.0 / args.control_hz;
     let instance = InstanceName::new(&args.instance)?;
     let bus = Bus::open(&instance, "motion")?;
