@@ -8,17 +8,21 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 
 // Subcommand modules: one file each.
+mod balance_eval;
+mod bus_probe;
 mod cmd;
+mod echo;
 mod launch;
 mod logger;
 mod plot;
 mod replay;
-mod bus_probe;
-mod echo;
-mod balance_eval;
 
 #[derive(Parser)]
-#[command(name = "capstep", version, about = "Omnidirectional capture-step walking (Missura & Behnke)")]
+#[command(
+    name = "capstep",
+    version,
+    about = "Omnidirectional capture-step walking (Missura & Behnke)"
+)]
 struct Cli {
     #[command(subcommand)]
     cmd: Cmd,
@@ -51,6 +55,12 @@ enum Cmd {
 
 #[derive(Subcommand)]
 enum NodeCmd {
+    /// The estimator: sensors → CoM state c and support sign λ.
+    Estimator(capstep_estimator::node::Args),
+    /// The balance controller: c, λ, V → step parameters (paper §VI–VII).
+    Balance(capstep_balance::node::Args),
+    /// The motion generator: step parameters → joint targets (paper §VIII).
+    Motion(capstep_motion::node::Args),
     /// The rapier3d simulator: publishes Sensors, Command, Push, GroundTruth; applies JointTargets.
     Simulator(capstep_simulator::node::Args),
     /// The logger: every message of every topic to an MCAP file.
@@ -68,6 +78,11 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result: anyhow::Result<ExitCode> = match cli.cmd {
         Cmd::Node(node) => match node {
+            NodeCmd::Estimator(args) => {
+                capstep_estimator::node::run(args).map(|()| ExitCode::SUCCESS)
+            }
+            NodeCmd::Balance(args) => capstep_balance::node::run(args).map(|()| ExitCode::SUCCESS),
+            NodeCmd::Motion(args) => capstep_motion::node::run(args).map(|()| ExitCode::SUCCESS),
             NodeCmd::Simulator(args) => {
                 capstep_simulator::node::run(args).map_err(anyhow::Error::from)
             }
