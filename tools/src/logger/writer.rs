@@ -212,9 +212,15 @@ impl LogWriter {
     /// Closes the current chunk if the last one was closed [`FLUSH_EVERY`] ago.
     pub fn flush_if_due(&mut self) -> anyhow::Result<()> {
         if self.last_flush.elapsed() >= FLUSH_EVERY {
-            self.w.flush().context("flush the MCAP file")?;
-            self.last_flush = Instant::now();
+            self.flush_now()?;
         }
+        Ok(())
+    }
+
+    /// Closes the current chunk now.
+    pub fn flush_now(&mut self) -> anyhow::Result<()> {
+        self.w.flush().context("flush the MCAP file")?;
+        self.last_flush = Instant::now();
         Ok(())
     }
 

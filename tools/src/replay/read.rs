@@ -8,8 +8,9 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context};
 use capstep_interfaces::Message;
-use mcap::read::{ChunkFlattener, Options};
+use mcap::parse_record;
 use mcap::records::Record;
+use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
 
 use crate::logger::schema::{mcap_topic, schema_name};
 
@@ -50,6 +51,9 @@ pub struct Log {
 }
 
 const MAGIC: &[u8] = b"\x89MCAP0\r\n";
+/// Largest record or (decompressed) chunk a log may hold: 256 MiB (the
+/// logger's chunks are 8 MiB).
+const RECORD_LIMIT: usize = 256 << 20;
 
 impl Log {
     /// Reads `path`. Errors only when nothing can be read (no such file, not
@@ -76,13 +80,29 @@ impl Log {
         };
         let mut schemas: BTreeMap<u16, (String, String)> = BTreeMap::new();
         let mut topic_of: BTreeMap<u16, String> = BTreeMap::new();
-        let reader = ChunkFlattener::new_with_options(
-            buf,
-            Options::IgnoreEndMagic | Options::ValidateChunkCrcs,
-        )
-        .with_context(|| format!("{}: cannot start reading", path.display()))?;
+        // Chunks are checked against their CRC before any of their records is
+        // used, and no record or chunk may claim more than RECORD_LIMIT bytes
+        // (a corrupted length must not become a huge allocation).
+        let mut reader = LinearReader::new_with_options(
+            LinearReaderOptions::default()
+                .with_skip_end_magic(true)
+                .with_prevalidate_chunk_crcs(true)
+                .with_record_length_limit(RECORD_LIMIT),
+        );
+        let mut rest = buf;
         let mut ended = false;
-        for record in reader {
+        while let Some(event) = reader.next_event() {
+            let record = match event {
+                Ok(LinearReadEvent::ReadRequest(need)) => {
+                    let len = need.min(rest.len());
+                    reader.insert(len).copy_from_slice(&rest[..len]);
+                    reader.notify_read(len);
+                    rest = &rest[len..];
+                    continue;
+                }
+                Ok(LinearReadEvent::Record { data, opcode }) => parse_record(opcode, data),
+                Err(e) => Err(e),
+            };
             let record = match record {
                 Ok(r) => r,
                 Err(e) => {
@@ -232,5 +252,83 @@ impl Log {
     /// A metadata value.
     pub fn meta(&self, record: &str, key: &str) -> Option<&str> {
         self.metadata.get(record)?.get(key).map(String::as_str)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::logger::writer::LogWriter;
+    use capstep_interfaces::Sensors;
+
+    /// A finalized log of `n` Sensors cycles, flushed into a chunk every 10.
+    fn small_log(n: u64) -> Vec<u8> {
+        let path =
+            std::env::temp_dir().join(format!("capstep-read-{}-{n}.mcap", std::process::id()));
+        let mut w = LogWriter::create(&path, &[]).unwrap();
+        for k in 0..n {
+            let mut s = Sensors::default();
+            s.header.k = k;
+            s.header.t = k as f64 * 0.01;
+            s.gyro = [k as f64 * 0.1, -1.0 / 3.0, 1e-300];
+            w.cycle(&s).unwrap();
+            if k % 10 == 9 {
+                w.flush_now().unwrap();
+            }
+        }
+        let counts = w.finish().unwrap();
+        assert_eq!(counts.cycles, n);
+        let buf = std::fs::read(&path).unwrap();
+        std::fs::remove_file(&path).unwrap();
+        buf
+    }
+
+    #[test]
+    fn a_finalized_log_reads_back_bit_exact() {
+        let buf = small_log(30);
+        let log = Log::parse(Path::new("t.mcap"), &buf).unwrap();
+        assert_eq!(log.damage, None);
+        let s: Vec<Sensors> = log.messages().unwrap();
+        assert_eq!(s.len(), 30);
+        assert_eq!(s[7].gyro[0].to_bits(), (7.0f64 * 0.1).to_bits());
+        assert_eq!(s[7].gyro[1].to_bits(), (-1.0f64 / 3.0).to_bits());
+        assert_eq!(log.channels["/sensors"].messages[7].log_time, 70_000_000);
+        assert_eq!(
+            log.meta(crate::logger::writer::COUNTS, "cycles"),
+            Some("30")
+        );
+    }
+
+    #[test]
+    fn every_truncation_and_corruption_is_a_note_or_an_error_never_a_panic() {
+        let buf = small_log(40);
+        let mut last = 0;
+        for cut in (0..buf.len()).step_by(37) {
+            match Log::parse(Path::new("cut.mcap"), &buf[..cut]) {
+                Ok(log) => {
+                    let n = log.messages::<Sensors>().unwrap().len();
+                    // Cut in the summary: every message is there.
+                    assert!(
+                        log.damage.is_some() || n == 40,
+                        "cut at {cut} of {}",
+                        buf.len()
+                    );
+                    // Whole chunks only, more of them the later the cut.
+                    assert!(n >= last && n % 10 == 0, "cut {cut}: {n} after {last}");
+                    last = n;
+                }
+                Err(e) => assert!(cut < 8, "cut {cut}: {e}"),
+            }
+        }
+        assert_eq!(last, 40);
+        for at in (8..buf.len()).step_by(5) {
+            let mut bad = buf.clone();
+            bad[at] ^= 0xff;
+            if let Ok(log) = Log::parse(Path::new("bad.mcap"), &bad) {
+                // A flipped byte may break a record, a chunk CRC or a message.
+                let _ = log.messages::<Sensors>();
+                let _ = log.end_note();
+            }
+        }
     }
 }
