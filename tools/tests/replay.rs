@@ -54,7 +54,7 @@ fn every_layer_verifies_identical_on_its_own_run() {
 }
 
 #[test]
-fn balance_verify_runs_a_million_cycles_per_second() {
+fn balance_verify_throughput_is_measured_and_fast() {
     let log = real_log().to_str().unwrap();
     let o = replay(&[log, "--verify", "balance", "--repeat", "300"]);
     let (out, _) = text(&o);
@@ -66,7 +66,8 @@ fn balance_verify_runs_a_million_cycles_per_second() {
         .and_then(|s| s.parse().ok())
         .unwrap_or_else(|| panic!("no rate in {out}"));
     eprintln!("balance verify: {rate} M cycles/s");
-    // The target is 1 M/s; the bound leaves room for a loaded 2-core machine.
+    // The target is 1 M/s (measured 1.1-1.5 M/s on a loaded 2-core machine);
+    // the bound leaves room for a CI machine busy with other tests.
     assert!(rate > 0.3, "{out}");
 }
 
