@@ -137,11 +137,20 @@ pub fn verify(log: &Log, layer: Layer, repeat: u32) -> anyhow::Result<Outcome> {
                         missing += 1;
                         continue;
                     };
-                    let before = layer.clone();
+                    // StepPlan.v is the V the plan was made for: when it is
+                    // Command[k]'s, the node had it (no alternative to keep).
+                    let same_v = |c: &Command| {
+                        c.v.iter()
+                            .zip(&l.v)
+                            .all(|(a, b)| a.to_bits() == b.to_bits())
+                    };
+                    let before = match cmd {
+                        Some(c) if !same_v(c) => Some(layer.clone()),
+                        _ => None,
+                    };
                     let mut out = layer.step(s, cmd.as_ref());
                     let mut mask = 0;
-                    if cmd.is_some() && !c.same(l, &out)? {
-                        let mut trial = before;
+                    if let Some(mut trial) = before.filter(|_| !c.same(l, &out).unwrap_or(false)) {
                         let o = trial.step(s, None);
                         if c.same(l, &o)? {
                             (layer, out, mask) = (trial, o, NO_COMMAND);
