@@ -334,19 +334,21 @@ fn cycles(
         obs.sensors.header.stamp_ns = stamp;
         obs.truth.header.stamp_ns = stamp;
         let header = obs.sensors.header;
-        ports.sensors.publish(&obs.sensors)?;
         let command = Command {
             header,
             v: schedule.command(t),
         };
-        ports.command.publish(&command)?;
         let push_msg = Push {
             header,
             impulse: push.unwrap_or([0.0; 3]),
             active: push.is_some(),
             count: tally.pushes_applied,
         };
+        // Command[k] and Push[k] before Sensors[k]: a layer woken by the
+        // sensors (or by what follows from them) finds its cycle's command.
+        ports.command.publish(&command)?;
         ports.push.publish(&push_msg)?;
+        ports.sensors.publish(&obs.sensors)?;
         ports.truth.publish(&obs.truth)?;
         tally
             .eval

@@ -605,6 +605,10 @@ fn the_repository_launch_file_runs_the_whole_pipeline_with_a_log() {
     assert_eq!(rep["missed_deadlines"], 0);
     // Every controller cycle came back: the latency has one sample per cycle.
     assert_eq!(rep["latency_us"]["samples"], 100, "{rep}");
+    // The log: every topic of every cycle (k = 0..=100, 10 topics), nothing dropped.
+    assert_eq!(rep["log"]["cycles"], 101, "{rep}");
+    assert_eq!(rep["log"]["messages"], 1010, "{rep}");
+    assert_eq!(rep["log"]["dropped"], 0, "{rep}");
     let names: Vec<_> = rep["processes"]
         .as_array()
         .unwrap()

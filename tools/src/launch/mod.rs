@@ -139,5 +139,46 @@ pub fn main(args: LaunchArgs) -> anyhow::Result<ExitCode> {
             ));
         }
     }
-    run::run(cfg, args)
+    // With no arguments at all: the paper's experiment, logged and plotted.
+    let bare = args.launch_file.is_none()
+        && args.scenario.is_none()
+        && args.duration.is_none()
+        && !args.lockstep
+        && !args.realtime
+        && args.log.is_none()
+        && args.report.is_none()
+        && args.instance.is_none();
+    let mut args = args;
+    if bare && cfg.log.is_none() {
+        args.log = Some(default_log_path(&cfg)?);
+    }
+    let log = args.log.clone().or_else(|| cfg.log.clone());
+    let code = run::run(cfg, args)?;
+    if let Some(log) = log.filter(|l| bare && l.is_file()) {
+        let png = log.with_extension("png");
+        let plotted = crate::replay::read::Log::read(&log)
+            .and_then(|l| crate::plot::plot(&l, &png, (1400, 900)));
+        match plotted {
+            Ok(_) => eprintln!(
+                "capstep launch: plot (paper Fig. 5) written to {}",
+                png.display()
+            ),
+            Err(e) => eprintln!("capstep launch: no plot: {e:#}"),
+        }
+    }
+    Ok(code)
+}
+
+/// `runs/<scenario>-<unix time>.mcap` in the current directory.
+fn default_log_path(cfg: &LaunchConfig) -> anyhow::Result<PathBuf> {
+    let stem = cfg
+        .scenario
+        .as_ref()
+        .and_then(|s| s.file_stem())
+        .map_or_else(|| "run".to_owned(), |s| s.to_string_lossy().into_owned());
+    let secs = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_secs());
+    std::fs::create_dir_all("runs").map_err(|e| anyhow::anyhow!("runs/: {e}"))?;
+    Ok(PathBuf::from(format!("runs/{stem}-{secs}.mcap")))
 }

@@ -92,6 +92,39 @@ pub struct LaunchReport {
     #[serde(flatten)]
     pub sim: Option<SimReport>,
     pub processes: Vec<ProcessExit>,
+    /// The MCAP log of the run, when one was recorded.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub log: Option<LogInfo>,
+}
+
+/// What the logger recorded, read back from the log's `capstep.counts`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct LogInfo {
+    pub path: String,
+    /// Cycles logged (k = 0 ..= last).
+    pub cycles: u64,
+    /// Messages of every topic.
+    pub messages: u64,
+    /// Cycles missing from some topic's sequence.
+    pub dropped: u64,
+}
+
+impl LogInfo {
+    /// Reads the counts the logger wrote when it finalized `path`.
+    pub fn read(path: &Path) -> Result<Self, String> {
+        let log = crate::replay::read::Log::read(path).map_err(|e| format!("{e:#}"))?;
+        let count = |key: &str| -> Result<u64, String> {
+            log.meta(crate::logger::writer::COUNTS, key)
+                .and_then(|v| v.parse().ok())
+                .ok_or_else(|| format!("{}: no `{key}` in its counts record", path.display()))
+        };
+        Ok(Self {
+            path: path.display().to_string(),
+            cycles: count("cycles")?,
+            messages: count("messages")?,
+            dropped: count("dropped")?,
+        })
+    }
 }
 
 impl LaunchReport {
@@ -101,6 +134,7 @@ impl LaunchReport {
             launch,
             sim: None,
             processes: Vec::new(),
+            log: None,
         }
     }
 

@@ -13,7 +13,7 @@ use super::config::{LaunchConfig, Mode};
 use super::node_flags::LOGGER;
 use super::output::Console;
 use super::plan::{plan, Planned, RunSettings, SIMULATOR};
-use super::report::{LaunchInfo, LaunchReport, SimReport};
+use super::report::{LaunchInfo, LaunchReport, LogInfo, SimReport};
 use super::status::StatusLine;
 use super::supervise::{describe_exit, spawn, stop_all, Running, STOP_GRACE};
 use super::{LaunchArgs, READY_TIMEOUT};
@@ -188,6 +188,22 @@ pub fn run(cfg: LaunchConfig, args: LaunchArgs) -> anyhow::Result<ExitCode> {
     };
     let _ = std::fs::remove_file(&sim_report);
     report.outcome = outcome.clone();
+    if let Some(path) = settings
+        .log
+        .as_ref()
+        .filter(|_| planned.iter().any(|p| p.name == LOGGER))
+    {
+        match LogInfo::read(path) {
+            Ok(info) => {
+                console.note(&format!(
+                    "log written to {}: {} cycles, {} messages, {} dropped",
+                    info.path, info.cycles, info.messages, info.dropped
+                ));
+                report.log = Some(info);
+            }
+            Err(e) => console.note(&format!("the log is not readable: {e}")),
+        }
+    }
     summarise(&console, &report, &outcome);
     match report.write(&report_path) {
         Ok(()) => console.note(&format!("report written to {}", report_path.display())),
