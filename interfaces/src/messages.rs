@@ -313,6 +313,23 @@ pub struct GroundTruth {
     pub torque: Legs,
 }
 
+/// The logger's acknowledgement: every message up to cycle `k` is recorded.
+/// In lockstep the simulator keeps at most [`LOG_LAG`] cycles ahead of it, so
+/// the logger never loses a sample (a topic buffers 512 per subscriber).
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Serialize, Deserialize)]
+#[type_name("capstep::LogAck")]
+#[repr(C)]
+pub struct LogAck {
+    pub k: u64,
+}
+
+/// Cycles the simulator may run ahead of the logger's [`LogAck`] in lockstep.
+pub const LOG_LAG: u64 = 256;
+
+impl Message for LogAck {
+    const TOPIC: &'static str = "log_ack";
+}
+
 /// A message type with its topic name. The service name on the bus is
 /// `capstep/<instance>/<TOPIC>`.
 pub trait Message:

@@ -18,7 +18,8 @@ use capstep_interfaces::bus::{Bus, BusError, InstanceName, Publisher, Subscriber
 use capstep_interfaces::config::ConfigError;
 use capstep_interfaces::scenario::Scenario;
 use capstep_interfaces::{
-    exit, Command, CommandRequest, GroundTruth, JointTargets, Push, PushRequest, Sensors,
+    exit, Command, CommandRequest, GroundTruth, JointTargets, LogAck, Push, PushRequest, Sensors,
+    LOG_LAG,
 };
 
 use crate::evaluate::{EvalConfig, Evaluator};
@@ -151,9 +152,10 @@ pub fn run(args: Args) -> Result<ExitCode, NodeError> {
         targets: bus.subscriber()?,
         command_requests: bus.subscriber()?,
         push_requests: bus.subscriber()?,
+        log_ack: bus.subscriber()?,
     };
     let ws = bus.waitset()?;
-    let waiter = ws.waiter(&[&ports.targets])?;
+    let waiter = ws.waiter(&[&ports.targets, &ports.log_ack])?;
 
     let mode = match (args.realtime, args.hold) {
         (false, false) => "lockstep",
@@ -263,6 +265,8 @@ struct Ports {
     targets: Subscriber<JointTargets>,
     command_requests: Subscriber<CommandRequest>,
     push_requests: Subscriber<PushRequest>,
+    /// The logger's progress: in lockstep, stay within LOG_LAG cycles of it.
+    log_ack: Subscriber<LogAck>,
 }
 
 /// How the loop is paced and when it ends.
@@ -290,6 +294,30 @@ struct Tally {
     drift: f64,
     /// Footsteps, velocity tracking and push recovery, from ground truth.
     eval: Option<Evaluator>,
+    /// The logger's last acknowledged cycle.
+    log_acked: u64,
+}
+
+/// Lockstep: while a logger is connected, wait before cycle `k` until it
+/// has recorded cycle `k − LOG_LAG`, so that it never loses a sample.
+fn wait_for_logger(
+    ports: &Ports,
+    waiter: &Waiter<'_>,
+    k: u64,
+    acked: &mut u64,
+) -> Result<(), NodeError> {
+    if k < LOG_LAG || ports.log_ack.publisher_count() == 0 {
+        return Ok(());
+    }
+    let deadline = Instant::now() + Duration::from_secs(5);
+    waiter.wait_until(deadline, || {
+        if let Some(a) = ports.log_ack.latest()? {
+            *acked = (*acked).max(a.k);
+        }
+        // A logger that went away does not hold the run.
+        Ok(*acked + LOG_LAG >= k || ports.log_ack.publisher_count() == 0)
+    })?;
+    Ok(())
 }
 
 /// Runs cycles until the duration, a stop request or (with `stop_on_fall`) a
@@ -319,6 +347,9 @@ fn cycles(
             if let Some(wait) = due.checked_duration_since(Instant::now()) {
                 std::thread::sleep(wait);
             }
+        }
+        if !timing.realtime {
+            wait_for_logger(ports, waiter, k, &mut tally.log_acked)?;
         }
         while let Some(r) = ports.push_requests.try_recv()? {
             schedule.request_push(r.impulse);

@@ -14,14 +14,34 @@ fn repo() -> PathBuf {
 /// Runs `capstep launch` on `scenario` (TOML text) and returns the exit code
 /// and the report.
 fn launch(name: &str, scenario: &str) -> (i32, Value) {
+    launch_with(name, scenario, None, &[])
+}
+
+/// [`launch`] with another launch file text (default: the repository's) and
+/// extra flags.
+fn launch_with(
+    name: &str,
+    scenario: &str,
+    launch_text: Option<&str>,
+    flags: &[&str],
+) -> (i32, Value) {
     let dir = std::env::temp_dir().join(format!("capstep-pipeline-{name}-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let scenario_path = dir.join("scenario.toml");
     std::fs::write(&scenario_path, scenario).unwrap();
     let report = dir.join("report.json");
+    let launch_file = match launch_text {
+        Some(text) => {
+            let f = dir.join("launch.toml");
+            std::fs::write(&f, text).unwrap();
+            f
+        }
+        None => repo().join("launch.toml"),
+    };
     let out = Command::new(env!("CARGO_BIN_EXE_capstep"))
         .arg("launch")
-        .arg(repo().join("launch.toml"))
+        .arg(launch_file)
+        .args(flags)
         .arg("--lockstep")
         .arg("--scenario")
         .arg(&scenario_path)
@@ -102,4 +122,35 @@ fn survives_2_newton_seconds_from_8_directions_at_4_phases() {
             assert!((f(&dp[k]) - f(&j[k])).abs() < 0.02, "{p:#}");
         }
     }
+}
+
+#[test]
+fn lockstep_waits_for_a_slow_logger_and_loses_nothing() {
+    // The logger sleeps 1.5 s after each drain: at ~400 cycles/s the
+    // simulator would overrun the 512 samples a subscriber buffers unless it
+    // waits for the logger's acknowledgement.
+    let text = std::fs::read_to_string(repo().join("launch.toml"))
+        .unwrap()
+        .replace(
+            "[process.logger]",
+            "[process.logger]\nargs = [\"--test-delay-ms\", \"1500\"]",
+        )
+        .replace(
+            "scenario = \"scenarios/",
+            &format!("scenario = \"{}/scenarios/", repo().display()),
+        );
+    let log = std::env::temp_dir().join(format!("capstep-slow-logger-{}.mcap", std::process::id()));
+    let log_arg = log.to_str().unwrap().to_owned();
+    let (code, r) = launch_with(
+        "slowlog",
+        "duration = 8.0\n",
+        Some(&text),
+        &["--log", &log_arg],
+    );
+    let _ = std::fs::remove_file(&log);
+    assert!(matches!(code, 0 | 1), "{r:#}");
+    // k = 0..=800, 10 topics, every message recorded.
+    assert_eq!(r["log"]["cycles"], 801, "{r:#}");
+    assert_eq!(r["log"]["messages"], 8010, "{r:#}");
+    assert_eq!(r["log"]["dropped"], 0, "{r:#}");
 }

@@ -30,8 +30,8 @@ use std::time::Duration;
 use anyhow::Context;
 use capstep_interfaces::bus::{Bus, InstanceName, Wake, DEFAULT_INSTANCE};
 use capstep_interfaces::{
-    Command, CommandRequest, GroundTruth, JointTargets, MotionState, Push, PushRequest, Sensors,
-    State, StepPlan,
+    Command, CommandRequest, GroundTruth, JointTargets, LogAck, MotionState, Push, PushRequest,
+    Sensors, State, StepPlan,
 };
 use capstep_model::robot::Robot;
 
@@ -73,6 +73,10 @@ pub struct Args {
     /// Gravity for the capture-point marker, m/s².
     #[arg(long, default_value_t = 9.81)]
     pub gravity: f64,
+    /// Testing: sleep this long after every drain, ms (a logger that falls
+    /// behind, to show that lockstep waits for it).
+    #[arg(long, default_value_t = 0, hide = true)]
+    pub test_delay_ms: u64,
 }
 
 /// One cycle's messages the viewer topics are made of.
@@ -178,7 +182,12 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     println!("ready");
     tracing::info!(instance = %instance.as_str(), log = %args.log.display(), "logger ready");
 
-    let mut drain = |log: &mut LogWriter, flush_all: bool| -> anyhow::Result<()> {
+    let ack = bus.publisher::<LogAck>()?;
+    let mut recorded: Option<u64> = None;
+    let mut acked: Option<u64> = None;
+    // Returns the last cycle whose MotionState (its last message) was drained.
+    let mut drain = |log: &mut LogWriter, flush_all: bool| -> anyhow::Result<Option<u64>> {
+        let mut last = None;
         // Cycle order; each subscriber drained completely.
         while let Some(m) = sensors.try_recv()? {
             log.cycle(&m)?;
@@ -206,6 +215,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         }
         while let Some(m) = motion.try_recv()? {
             log.cycle(&m)?;
+            // MotionState[k] is the last message of cycle k.
+            last = last.max(Some(m.header.k));
         }
         while let Some(m) = cmd_req.try_recv()? {
             log.request(&m)?;
@@ -213,11 +224,21 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         while let Some(m) = push_req.try_recv()? {
             log.request(&m)?;
         }
-        viewer.update(log, flush_all)
+        viewer.update(log, flush_all)?;
+        Ok(last)
     };
 
     loop {
-        drain(&mut log, false)?;
+        recorded = recorded.max(drain(&mut log, false)?);
+        if args.test_delay_ms > 0 {
+            std::thread::sleep(Duration::from_millis(args.test_delay_ms));
+        }
+        if recorded > acked {
+            acked = recorded;
+            ack.publish(&LogAck {
+                k: recorded.unwrap_or(0),
+            })?;
+        }
         log.flush_if_due()?;
         if bus.should_stop() {
             break;
