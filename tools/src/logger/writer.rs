@@ -87,7 +87,9 @@ impl LogWriter {
             File::create(path).with_context(|| format!("cannot create {}", path.display()))?;
         let mut w = mcap::WriteOptions::new()
             .compression(Some(mcap::Compression::Zstd))
-            .chunk_size(Some(8 << 20))
+            // A chunk closes at 1 MiB of messages, or at the latest after
+            // FLUSH_EVERY: a killed logger loses at most that much.
+            .chunk_size(Some(1 << 20))
             .profile("")
             .library(format!("capstep {}", env!("CARGO_PKG_VERSION")))
             .create(BufWriter::new(file))
