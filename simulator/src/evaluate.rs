@@ -112,6 +112,12 @@ pub struct Evaluator {
     fell_at: Option<f64>,
 }
 
+impl Default for Evaluator {
+    fn default() -> Self {
+        Self::new(EvalConfig::default())
+    }
+}
+
 fn yaw_of(q: &[f64; 4]) -> f64 {
     let [w, x, y, z] = *q;
     (2.0 * (w * z + x * y)).atan2(1.0 - 2.0 * (y * y + z * z))

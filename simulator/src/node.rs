@@ -22,7 +22,7 @@ use capstep_interfaces::{
     LOG_LAG,
 };
 
-use crate::evaluate::{EvalConfig, Evaluator};
+use crate::evaluate::Evaluator;
 use crate::report::{LatencyReport, PushReport, Report};
 use crate::schedule::Schedule;
 use crate::sim::default_standing;
@@ -193,11 +193,7 @@ pub fn run(args: Args) -> Result<ExitCode, NodeError> {
     };
 
     let wall = timing.t0.elapsed().as_secs_f64();
-    let evaluation = tally
-        .eval
-        .take()
-        .unwrap_or_else(|| Evaluator::new(EvalConfig::default()))
-        .finish();
+    let evaluation = std::mem::take(&mut tally.eval).finish();
     let report = Report {
         instance: instance.as_str().to_owned(),
         mode: mode.to_owned(),
@@ -293,7 +289,7 @@ struct Tally {
     /// Largest horizontal trunk distance from the start, m.
     drift: f64,
     /// Footsteps, velocity tracking and push recovery, from ground truth.
-    eval: Option<Evaluator>,
+    eval: Evaluator,
     /// The logger's last acknowledged cycle.
     log_acked: u64,
 }
@@ -381,10 +377,7 @@ fn cycles(
         ports.push.publish(&push_msg)?;
         ports.sensors.publish(&obs.sensors)?;
         ports.truth.publish(&obs.truth)?;
-        tally
-            .eval
-            .get_or_insert_with(|| Evaluator::new(EvalConfig::default()))
-            .observe(&obs.truth, &command, &push_msg);
+        tally.eval.observe(&obs.truth, &command, &push_msg);
         let p = obs.truth.trunk_pos;
         tally.drift = tally
             .drift
