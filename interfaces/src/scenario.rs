@@ -12,7 +12,16 @@
 //! [[push]]                              # an impulse on the trunk
 //! at = 5.0                              # s, in [0, duration]
 //! impulse = [0.0, 1.0, 0.0]             # N·s, world frame W
+//! # phase = 0.3                         # optional, in [0, 1): see below
+//! # support = "left"                    # optional with phase: "left" | "right"
 //! ```
+//!
+//! A push with `phase` is timed by the gait instead of the clock: at the first
+//! touch-down (ground truth) at or after `at` — of the foot named by `support`,
+//! which becomes the support foot, or of either foot — once two step durations
+//! have been measured, the push waits `phase` × T̄ and is then applied, where
+//! T̄ is the mean of the last two measured step durations (touch-down to
+//! touch-down, ground truth). See `capstep_simulator::schedule`.
 //!
 //! Before the first velocity segment V = 0. Segments and pushes must be listed
 //! in the order of their times.
@@ -37,6 +46,18 @@ pub struct ScheduledPush {
     pub at: f64,
     /// Impulse on the trunk, N·s, in W.
     pub impulse: [f64; 3],
+    /// Timed by the gait: applied at a phase of the step after `at`.
+    pub phase: Option<PhaseTrigger>,
+}
+
+/// A push timed at a phase of the step (see the module doc).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PhaseTrigger {
+    /// Fraction of the step duration T̄ after the touch-down, in [0, 1).
+    pub phase: f64,
+    /// The touch-down to wait for: 0 left foot, 1 right foot (it becomes the
+    /// support foot), None either.
+    pub support: Option<usize>,
 }
 
 /// A parsed scenario.
@@ -116,8 +137,13 @@ impl Scenario {
                 .f64_array::<3>("impulse")?
                 .ok_or_else(|| t.error("impulse", "missing required key (3 finite numbers, N·s)"))?
                 .value;
+            let phase = phase_trigger(&mut t)?;
             t.finish()?;
-            pushes.push(ScheduledPush { at, impulse });
+            pushes.push(ScheduledPush {
+                at,
+                impulse,
+                phase,
+            });
         }
         root.finish()?;
         Ok(Self {
@@ -168,6 +194,51 @@ fn time(t: &mut Table<'_, '_>, duration: f64, previous: Option<f64>) -> Result<f
     Ok(at.value)
 }
 
+/// Reads the optional `phase` and `support` of a push.
+fn phase_trigger(t: &mut Table<'_, '_>) -> Result<Option<PhaseTrigger>, ConfigError> {
+    let phase = t.non_negative_f64("phase")?;
+    let support = t.str("support")?;
+    let support = match support {
+        None => None,
+        Some(s) => {
+            let foot = match s.value {
+                "left" => 0,
+                "right" => 1,
+                other => {
+                    return Err(ConfigError {
+                        line: s.line,
+                        ..t.error(
+                            "support",
+                            format!("expected \"left\" or \"right\", found \"{other}\""),
+                        )
+                    })
+                }
+            };
+            if phase.is_none() {
+                return Err(ConfigError {
+                    line: s.line,
+                    ..t.error("support", "only with `phase` (a push timed by the gait)")
+                });
+            }
+            Some(foot)
+        }
+    };
+    match phase {
+        None => Ok(None),
+        Some(p) if p.value >= 1.0 => Err(ConfigError {
+            line: p.line,
+            ..t.error(
+                "phase",
+                format!("expected a fraction of the step in [0, 1), found {}", p.value),
+            )
+        }),
+        Some(p) => Ok(Some(PhaseTrigger {
+            phase: p.value,
+            support,
+        })),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -202,7 +273,8 @@ impulse = [0.0, 1.0, 0.0]
             s.pushes,
             vec![ScheduledPush {
                 at: 5.0,
-                impulse: [0.0, 1.0, 0.0]
+                impulse: [0.0, 1.0, 0.0],
+                phase: None,
             }]
         );
         assert_eq!(s.velocity_at(0.5), [0.0; 3]);
@@ -277,6 +349,40 @@ impulse = [0.0, 1.0, 0.0]
             "duration = 10\n[[push]]\nat = 5\nimpulse = [1, 0, 0]\n[[push]]\nat = 2\nimpulse = [1, 0, 0]\n",
         );
         assert_eq!((e.line, e.key.as_str()), (6, "at"));
+    }
+
+    #[test]
+    fn phase_triggered_push() {
+        let s = Scenario::parse(
+            "p.toml",
+            "duration = 10\n[[push]]\nat = 3\nimpulse = [0, 1, 0]\nphase = 0.3\nsupport = \"right\"\n\
+             [[push]]\nat = 6\nimpulse = [1, 0, 0]\nphase = 0\n",
+        )
+        .unwrap();
+        assert_eq!(
+            s.pushes[0].phase,
+            Some(PhaseTrigger {
+                phase: 0.3,
+                support: Some(1)
+            })
+        );
+        assert_eq!(
+            s.pushes[1].phase,
+            Some(PhaseTrigger {
+                phase: 0.0,
+                support: None
+            })
+        );
+        let e = err("duration = 10\n[[push]]\nat = 1\nimpulse = [1, 0, 0]\nphase = 1.0\n");
+        assert_eq!((e.line, e.key.as_str()), (5, "phase"), "{e}");
+        let e = err("duration = 10\n[[push]]\nat = 1\nimpulse = [1, 0, 0]\nphase = -0.1\n");
+        assert_eq!((e.line, e.key.as_str()), (5, "phase"), "{e}");
+        let e = err(
+            "duration = 10\n[[push]]\nat = 1\nimpulse = [1, 0, 0]\nphase = 0.5\nsupport = \"both\"\n",
+        );
+        assert_eq!((e.line, e.key.as_str()), (6, "support"), "{e}");
+        let e = err("duration = 10\n[[push]]\nat = 1\nimpulse = [1, 0, 0]\nsupport = \"left\"\n");
+        assert_eq!((e.line, e.key.as_str()), (5, "support"), "{e}");
     }
 
     #[test]

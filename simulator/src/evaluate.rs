@@ -231,6 +231,11 @@ impl Evaluator {
         }
     }
 
+    /// The footsteps seen so far (touch-downs, in time order).
+    pub fn footsteps_so_far(&self) -> &[Footstep] {
+        &self.steps
+    }
+
     /// The grade, from everything observed.
     pub fn finish(mut self) -> Evaluation {
         let end = self.last_t;

@@ -292,6 +292,8 @@ struct Tally {
     eval: Evaluator,
     /// The logger's last acknowledged cycle.
     log_acked: u64,
+    /// Footsteps of `eval` already passed to the schedule.
+    footsteps_seen: usize,
 }
 
 /// Lockstep: while a logger is connected, wait before cycle `k` until it
@@ -378,6 +380,12 @@ fn cycles(
         ports.sensors.publish(&obs.sensors)?;
         ports.truth.publish(&obs.truth)?;
         tally.eval.observe(&obs.truth, &command, &push_msg);
+        // Touch-downs time the phase-triggered pushes.
+        let seen = tally.eval.footsteps_so_far();
+        for s in &seen[tally.footsteps_seen.min(seen.len())..] {
+            schedule.touchdown(s.t, s.foot);
+        }
+        tally.footsteps_seen = seen.len();
         let p = obs.truth.trunk_pos;
         tally.drift = tally
             .drift

@@ -1,8 +1,24 @@
 //! What the scenario and the operator's requests ask for in each cycle: the
 //! velocity command V in force and the push to apply. Pure: the process shell
 //! feeds it the requests it received.
+//!
+//! Pushes with a `phase` (see [`capstep_interfaces::scenario`]) are armed once
+//! their `at` has passed; the shell reports every ground-truth touch-down
+//! ([`Schedule::touchdown`]), and at the first matching one with two measured
+//! step durations the push is due at t_td + phase · T̄, T̄ the mean of the last
+//! two touch-down-to-touch-down intervals. It is applied in the control cycle
+//! covering that time, i.e. up to one control period early (10 ms at 100 Hz).
 
-use capstep_interfaces::scenario::Scenario;
+use capstep_interfaces::scenario::{PhaseTrigger, Scenario};
+
+/// A phase-timed push whose `at` has passed.
+#[derive(Debug, Clone, Copy)]
+struct Armed {
+    trigger: PhaseTrigger,
+    impulse: [f64; 3],
+    /// Sim time it is due, s, once its touch-down has come.
+    due: Option<f64>,
+}
 
 /// The scenario's events, consumed cycle by cycle.
 #[derive(Debug, Clone)]
@@ -13,6 +29,10 @@ pub struct Schedule {
     command_override: Option<(f64, [f64; 3])>,
     /// Impulses requested by `capstep push`, applied in the next cycle, N·s in W.
     requested: Vec<[f64; 3]>,
+    /// Phase-timed pushes waiting for their touch-down or their time.
+    armed: Vec<Armed>,
+    /// The last three touch-down times, s (oldest first).
+    touchdowns: Vec<f64>,
 }
 
 impl Schedule {
@@ -22,6 +42,8 @@ impl Schedule {
             next_push: 0,
             command_override: None,
             requested: Vec::new(),
+            armed: Vec::new(),
+            touchdowns: Vec::new(),
         }
     }
 
@@ -57,6 +79,30 @@ impl Schedule {
         }
     }
 
+    /// A foot (0 left, 1 right) touched down at sim time `t` (ground truth).
+    pub fn touchdown(&mut self, t: f64, foot: usize) {
+        self.touchdowns.push(t);
+        if self.touchdowns.len() > 3 {
+            self.touchdowns.remove(0);
+        }
+        let Some(mean) = self.mean_step_duration() else {
+            return;
+        };
+        for a in self.armed.iter_mut().filter(|a| a.due.is_none()) {
+            if a.trigger.support.is_none_or(|f| f == foot) {
+                a.due = Some(t + a.trigger.phase * mean);
+            }
+        }
+    }
+
+    /// T̄: the mean of the last two measured step durations, s.
+    pub fn mean_step_duration(&self) -> Option<f64> {
+        match self.touchdowns[..] {
+            [a, _, c] => Some(0.5 * (c - a)),
+            _ => None,
+        }
+    }
+
     /// The total impulse to apply in the cycle covering [t, t + period):
     /// scenario pushes due in it plus pending requests; `None` when there is none.
     pub fn take_push(&mut self, t: f64, period: f64) -> Option<[f64; 3]> {
@@ -73,9 +119,23 @@ impl Schedule {
             if p.at >= end {
                 break;
             }
-            add(p.impulse);
+            match p.phase {
+                None => add(p.impulse),
+                Some(trigger) => self.armed.push(Armed {
+                    trigger,
+                    impulse: p.impulse,
+                    due: None,
+                }),
+            }
             self.next_push += 1;
         }
+        self.armed.retain(|a| match a.due {
+            Some(due) if due < end => {
+                add(a.impulse);
+                false
+            }
+            _ => true,
+        });
         for j in self.requested.drain(..) {
             add(j);
         }
@@ -109,6 +169,50 @@ mod tests {
         s.request_push([0.0, -1.0, 0.0]);
         assert_eq!(s.take_push(0.53, t), Some([0.0, -1.0, 0.0]));
         assert_eq!(s.take_push(0.54, t), None);
+    }
+
+    #[test]
+    fn phase_push_waits_for_the_touchdown_and_the_phase() {
+        let sc = Scenario::parse(
+            "s.toml",
+            "duration = 10\n[[push]]\nat = 1.0\nimpulse = [0, 2, 0]\nphase = 0.5\nsupport = \"left\"\n",
+        )
+        .unwrap();
+        let mut s = Schedule::new(sc);
+        let dt = 0.01;
+        // Touch-downs every 0.3 s, alternating right (1) and left (0).
+        s.touchdown(0.3, 1);
+        s.touchdown(0.6, 0);
+        assert_eq!(s.mean_step_duration(), None, "one duration only");
+        s.touchdown(0.9, 1);
+        assert!((s.mean_step_duration().unwrap() - 0.3).abs() < 1e-12);
+        assert_eq!(s.take_push(1.0, dt), None, "armed at 1.0, no touch-down yet");
+        s.touchdown(1.2, 0);
+        // T̄ = (0.3 + 0.3) / 2: due at 1.2 + 0.5 · 0.3 = 1.35.
+        assert_eq!(s.take_push(1.33, dt), None);
+        assert_eq!(s.take_push(1.34, dt), None, "[1.34, 1.35) ends before 1.35");
+        assert_eq!(s.take_push(1.35, dt), Some([0.0, 2.0, 0.0]));
+        assert_eq!(s.take_push(1.36, dt), None, "applied once");
+    }
+
+    #[test]
+    fn phase_push_matches_the_support_foot_and_measured_durations() {
+        let sc = Scenario::parse(
+            "s.toml",
+            "duration = 10\n[[push]]\nat = 0\nimpulse = [1, 0, 0]\nphase = 0.3\nsupport = \"right\"\n",
+        )
+        .unwrap();
+        let mut s = Schedule::new(sc);
+        assert_eq!(s.take_push(0.0, 0.01), None);
+        // A right touch-down before two durations are known does not trigger.
+        s.touchdown(0.2, 1);
+        s.touchdown(0.4, 0);
+        s.touchdown(0.6, 1);
+        // Now known: (0.6 − 0.2) / 2 = 0.2; the right foot landed at 0.6.
+        s.touchdown(0.8, 0);
+        // The left touch-down at 0.8 must not re-time it: due 0.6 + 0.06.
+        assert_eq!(s.take_push(0.65, 0.01), None);
+        assert_eq!(s.take_push(0.66, 0.01), Some([1.0, 0.0, 0.0]));
     }
 
     #[test]
