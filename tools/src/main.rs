@@ -12,6 +12,7 @@ mod balance_eval;
 mod bus_probe;
 mod cmd;
 mod echo;
+mod experiment;
 mod launch;
 mod logger;
 mod plot;
@@ -48,6 +49,9 @@ enum Cmd {
     Replay(replay::ReplayArgs),
     /// Draw the paper's Fig. 5 from a log: CoM, ZMP and footsteps over time.
     Plot(plot::PlotArgs),
+    /// Push-recovery experiments of many real lockstep runs: push-map, random-pushes.
+    #[command(subcommand)]
+    Experiment(experiment::ExperimentCmd),
     /// End-to-end probes of the bus (for tests).
     #[command(subcommand, hide = true)]
     BusProbe(bus_probe::ProbeCmd),
@@ -96,6 +100,7 @@ fn main() -> ExitCode {
         Cmd::BalanceEval(args) => balance_eval::run(args),
         Cmd::Replay(args) => replay::run(args),
         Cmd::Plot(args) => plot::run(args),
+        Cmd::Experiment(cmd) => experiment::run(cmd),
         Cmd::BusProbe(cmd) => bus_probe::run(cmd),
     };
     match result {
