@@ -179,6 +179,15 @@ pub struct Runner {
 
 impl Runner {
     pub fn new(launch_file: Option<PathBuf>, mass: f64) -> anyhow::Result<Self> {
+        // Bad launch files fail here, before any run; a log file in it would
+        // be written by every parallel trial at once.
+        let cfg = crate::launch::load(launch_file.as_deref())?;
+        if let Some(log) = &cfg.log {
+            bail!(
+                "the launch file sets log = {}: every trial would write it; remove it for experiments",
+                log.display()
+            );
+        }
         let exe = std::env::current_exe().context("cannot find the capstep executable")?;
         let dir = std::env::temp_dir().join(format!("capstep-experiment-{}", std::process::id()));
         std::fs::create_dir_all(&dir).with_context(|| format!("{}", dir.display()))?;
