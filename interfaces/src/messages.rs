@@ -330,6 +330,105 @@ impl Message for LogAck {
     const TOPIC: &'static str = "log_ack";
 }
 
+/// [`Handover::phase`]: the successor shadows the running motion process and
+/// is ready to take over (`k`: the last cycle it shadowed).
+pub const HANDOVER_READY: u8 = 1;
+/// The running process accepts: it publishes JointTargets through `k − 1`,
+/// the successor from `k` on.
+pub const HANDOVER_ACCEPT: u8 = 2;
+/// The successor publishes from cycle `k`: sent just before JointTargets[k].
+pub const HANDOVER_ACTIVE: u8 = 3;
+/// The running process resumed publishing at cycle `k` (the successor did
+/// not take over); the successor must exit.
+pub const HANDOVER_ABORT: u8 = 4;
+
+/// The hot-swap handshake between two motion processes (see
+/// `capstep_motion::node`): never both, never neither, publish a cycle's
+/// JointTargets.
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Serialize, Deserialize)]
+#[type_name("capstep::Handover")]
+#[repr(C)]
+pub struct Handover {
+    /// [`HANDOVER_READY`], [`HANDOVER_ACCEPT`], [`HANDOVER_ACTIVE`] or
+    /// [`HANDOVER_ABORT`].
+    pub phase: u8,
+    /// Generation of the successor (the running process's + 1).
+    pub generation: u64,
+    /// The cycle the phase refers to (see the phase constants).
+    pub k: u64,
+    /// Process id of the sender.
+    pub pid: u32,
+    /// READY: cycles shadowed, and how many of them gave exactly the running
+    /// process's MotionState.
+    pub shadowed: u32,
+    pub matched: u32,
+    /// READY: largest |q_shadow − q_running| over the shadowed cycles, rad.
+    pub dq_max: f64,
+}
+
+impl Message for Handover {
+    const TOPIC: &'static str = "motion_handover";
+}
+
+/// [`ProcessEvent::kind`]: a supervised process ended unexpectedly.
+pub const EVENT_EXITED: u8 = 1;
+/// The launcher started a replacement after [`EVENT_EXITED`].
+pub const EVENT_RESTARTED: u8 = 2;
+/// A hot-swap completed: `pid` took over from `old_pid` at cycle `header.k`.
+pub const EVENT_SWAPPED: u8 = 3;
+/// A hot-swap failed; the running process kept running.
+pub const EVENT_SWAP_FAILED: u8 = 4;
+
+/// What the launcher saw happen to its processes, for the log
+/// (`/capstep/events`): a restart's gap is marked by EXITED … RESTARTED.
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Serialize, Deserialize)]
+#[type_name("capstep::ProcessEvent")]
+#[repr(C)]
+pub struct ProcessEvent {
+    /// The last cycle the launcher had seen (Sensors) when it happened.
+    pub header: Header,
+    /// [`EVENT_EXITED`], [`EVENT_RESTARTED`], [`EVENT_SWAPPED`] or
+    /// [`EVENT_SWAP_FAILED`].
+    pub kind: u8,
+    /// The process's name in the launch file, UTF-8, NUL-padded.
+    pub process: [u8; 16],
+    pub pid: u32,
+    /// The process it replaced (RESTARTED, SWAPPED), else 0.
+    pub old_pid: u32,
+    /// EXITED: the exit code, or -1 when a signal ended it.
+    pub code: i32,
+    /// EXITED: the signal that ended it, else 0.
+    pub signal: i32,
+    /// Restarts of this process so far.
+    pub restarts: u32,
+}
+
+impl ProcessEvent {
+    /// `name` NUL-padded (cut at 16 bytes on a character boundary).
+    pub fn name_bytes(name: &str) -> [u8; 16] {
+        let mut out = [0u8; 16];
+        let mut n = 0;
+        for (i, c) in name.char_indices() {
+            if i + c.len_utf8() > 16 {
+                break;
+            }
+            n = i + c.len_utf8();
+        }
+        out[..n].copy_from_slice(&name.as_bytes()[..n]);
+        out
+    }
+
+    /// The process name.
+    pub fn process_name(&self) -> String {
+        let end = self.process.iter().position(|b| *b == 0).unwrap_or(16);
+        String::from_utf8_lossy(&self.process[..end]).into_owned()
+    }
+}
+
+impl Message for ProcessEvent {
+    const TOPIC: &'static str = "events";
+}
+
 /// A message type with its topic name. The service name on the bus is
 /// `capstep/<instance>/<TOPIC>`.
 pub trait Message:

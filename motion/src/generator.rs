@@ -140,6 +140,37 @@ impl MotionCore {
         core
     }
 
+    /// Overwrites the part of the state that [`MotionState`] carries with `s`
+    /// (a hot-swap successor keeping in step with the running process while
+    /// it shadows it), keeping what the message does not carry (e.g. the
+    /// inner loop's balance memory) and this core's own generation.
+    pub fn adopt(&mut self, s: &MotionState) {
+        let [x, y, z, yaw] = s.swing;
+        let [vx, vy, vz, vyaw] = s.swing_vel;
+        let ax = |p, v| Axis { p, v };
+        self.lambda = s.lambda;
+        self.c = s.c;
+        self.z = s.z;
+        self.swing = SwingFoot {
+            x: ax(x, vx),
+            y: ax(y, vy),
+            z: ax(z, vz),
+            yaw: ax(yaw, vyaw),
+        };
+        self.goal = [x, y, yaw];
+        self.t_since = s.phase;
+        self.t_rem = s.t_remaining;
+        self.steps = s.steps;
+        self.support_pose = s.support_pose;
+        self.q_last = Some(s.q);
+    }
+
+    /// The generation of the process running this core (0 for the first,
+    /// one more for each takeover).
+    pub fn generation(&self) -> u64 {
+        self.generation
+    }
+
     pub fn params(&self) -> &MotionParams {
         &self.params
     }

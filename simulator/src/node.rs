@@ -318,6 +318,32 @@ fn wait_for_logger(
     Ok(())
 }
 
+/// Lockstep: waits at most `timeout` for JointTargets[k]. A motion process
+/// restarted meanwhile (its predecessor died in cycle k) subscribed after
+/// Sensors[k] was sent, and a publisher hands its last sample (history) to a
+/// new subscriber only when it publishes or connects: so every 50 ms of
+/// waiting, the cycle's publishers connect late subscribers.
+fn recv_targets(
+    ports: &Ports,
+    waiter: &Waiter<'_>,
+    k: u64,
+    timeout: Duration,
+) -> Result<Option<JointTargets>, NodeError> {
+    let deadline = Instant::now() + timeout;
+    loop {
+        let slice = (deadline - Instant::now().min(deadline)).min(Duration::from_millis(50));
+        if let Some(g) = waiter.recv_cycle(&ports.targets, k, slice)? {
+            return Ok(Some(g));
+        }
+        if capstep_interfaces::bus::stop_requested() || Instant::now() >= deadline {
+            return Ok(None);
+        }
+        ports.command.connect_late_subscribers()?;
+        ports.push.connect_late_subscribers()?;
+        ports.sensors.connect_late_subscribers()?;
+    }
+}
+
 /// Runs cycles until the duration, a stop request or (with `stop_on_fall`) a
 /// fall; returns why it stopped.
 fn cycles(
@@ -426,7 +452,7 @@ fn cycles(
                 } else {
                     timing.target_timeout
                 };
-                match waiter.recv_cycle(&ports.targets, k, timeout)? {
+                match recv_targets(ports, waiter, k, timeout)? {
                     Some(g) => Some(g),
                     None if bus.should_stop() => return Ok("signal"),
                     None => {

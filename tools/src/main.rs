@@ -17,6 +17,7 @@ mod launch;
 mod logger;
 mod plot;
 mod replay;
+mod swap;
 
 #[derive(Parser)]
 #[command(
@@ -49,6 +50,10 @@ enum Cmd {
     Replay(replay::ReplayArgs),
     /// Draw the paper's Fig. 5 from a log: CoM, ZMP and footsteps over time.
     Plot(plot::PlotArgs),
+    /// Replace the running motion process of a launched run while it walks.
+    Swap(swap::SwapArgs),
+    /// The processes of a launched run: PID, state, uptime, restarts, last cycle.
+    Status(swap::StatusArgs),
     /// Push-recovery experiments of many real lockstep runs: push-map, random-pushes.
     #[command(subcommand)]
     Experiment(experiment::ExperimentCmd),
@@ -100,6 +105,8 @@ fn main() -> ExitCode {
         Cmd::BalanceEval(args) => balance_eval::run(args),
         Cmd::Replay(args) => replay::run(args),
         Cmd::Plot(args) => plot::run(args),
+        Cmd::Swap(args) => swap::swap(args),
+        Cmd::Status(args) => swap::status(args),
         Cmd::Experiment(cmd) => experiment::run(cmd),
         Cmd::BusProbe(cmd) => bus_probe::run(cmd),
     };

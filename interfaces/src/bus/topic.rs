@@ -41,7 +41,8 @@ impl TopicOptions {
         borrowed_samples: 2,
     };
 
-    /// Requests from tools (`capstep cmd`, `capstep push`): rare, small.
+    /// Requests from tools (`capstep cmd`, `capstep push`), the hot-swap
+    /// handshake and the launcher's process events: rare, small.
     pub const REQUEST: Self = Self {
         subscriber_buffer: 16,
         ..Self::CYCLE
@@ -50,7 +51,13 @@ impl TopicOptions {
     /// The options of `topic`.
     pub fn of(topic: &str) -> Self {
         match topic {
-            t if t == CommandRequest::TOPIC || t == PushRequest::TOPIC => Self::REQUEST,
+            t if t == CommandRequest::TOPIC
+                || t == PushRequest::TOPIC
+                || t == Handover::TOPIC
+                || t == ProcessEvent::TOPIC =>
+            {
+                Self::REQUEST
+            }
             _ => Self::CYCLE,
         }
     }

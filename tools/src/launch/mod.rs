@@ -11,14 +11,19 @@
 
 mod cleanup;
 mod config;
+pub mod control;
+mod monitor;
 mod node_flags;
 mod output;
 mod params;
 mod plan;
 mod report;
+mod restart;
 mod run;
 mod status;
 mod supervise;
+mod supervisor;
+mod swap;
 mod toml_read;
 
 #[cfg(test)]

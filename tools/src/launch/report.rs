@@ -10,6 +10,8 @@ use std::process::ExitStatus;
 use serde::{Deserialize, Serialize};
 
 use super::config::Mode;
+use super::restart::RestartRecord;
+use super::swap::SwapRecord;
 
 /// What the simulator reports at the end of its run (`--report`): the fields
 /// the launcher acts on are typed; every other field (latency_us, wall time,
@@ -55,6 +57,10 @@ pub struct ProcessExit {
     pub signal: Option<i32>,
     /// True when the launcher stopped it (SIGTERM, then SIGKILL).
     pub stopped_by_launcher: bool,
+    /// Why it stopped being its slot's process before the end: "swapped
+    /// out", "died: …; restarted", "swap failed", "exited".
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub retired: Option<String>,
 }
 
 impl ProcessExit {
@@ -65,6 +71,7 @@ impl ProcessExit {
             code: exit.and_then(|s| s.code()),
             signal: exit.and_then(|s| s.signal()),
             stopped_by_launcher: stopped,
+            retired: None,
         }
     }
 }
@@ -95,6 +102,15 @@ pub struct LaunchReport {
     /// The MCAP log of the run, when one was recorded.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub log: Option<LogInfo>,
+    /// Hot-swaps that completed.
+    #[serde(default)]
+    pub swaps: u64,
+    /// Every swap attempted, failed ones included.
+    #[serde(default)]
+    pub swap_log: Vec<SwapRecord>,
+    /// Every restart of a process that died: `{process, at, cause, ...}`.
+    #[serde(default)]
+    pub restarts: Vec<RestartRecord>,
 }
 
 /// What the logger recorded, read back from the log's `capstep.counts`.
@@ -135,6 +151,9 @@ impl LaunchReport {
             sim: None,
             processes: Vec::new(),
             log: None,
+            swaps: 0,
+            swap_log: Vec::new(),
+            restarts: Vec::new(),
         }
     }
 
@@ -174,6 +193,7 @@ mod tests {
             code: Some(1),
             signal: None,
             stopped_by_launcher: false,
+            retired: None,
         });
         let j = serde_json::to_value(&r).unwrap();
         assert_eq!(j["fell"], serde_json::json!(true));

@@ -15,6 +15,7 @@ use super::output::Console;
 use super::plan::{plan, Planned, RunSettings, SIMULATOR};
 use super::report::{LaunchInfo, LaunchReport, LogInfo, SimReport};
 use super::status::StatusLine;
+use super::supervisor::Supervisor;
 use super::supervise::{describe_exit, spawn, stop_all, Running, STOP_GRACE};
 use super::{LaunchArgs, READY_TIMEOUT};
 
@@ -139,8 +140,11 @@ pub fn run(cfg: LaunchConfig, args: LaunchArgs) -> anyhow::Result<ExitCode> {
         Err(e) => console.note(&e),
     }
     let mut children: Vec<Running> = Vec::new();
-    let end = start_and_watch(&planned, &settings, &console, &stop, &mut children);
+    let mut sup = Supervisor::new(&cfg, &planned, &instance, console.clone());
+    let end = start_and_watch(&planned, &settings, &console, &stop, &mut children, &mut sup);
+    sup.finish();
     stop_all(&mut children, STOP_GRACE, &console);
+    sup.close_bus();
     console.finish();
     match clean_instance(&instance) {
         Ok(nodes) => {
@@ -162,6 +166,10 @@ pub fn run(cfg: LaunchConfig, args: LaunchArgs) -> anyhow::Result<ExitCode> {
         physics_hz: cfg.physics_hz,
     });
     report.processes = children.iter().map(Running::record).collect();
+    report.swaps = sup.swaps.iter().filter(|s| s.ok).count() as u64;
+    report.swap_log = std::mem::take(&mut sup.swaps);
+    report.restarts = std::mem::take(&mut sup.restarts);
+    drop(sup);
     let has_sim = planned.iter().any(|p| p.name == SIMULATOR && p.is_node);
     let (code, outcome) = match &end {
         // The simulator writes its report when stopped too: keep what it saw.
@@ -241,6 +249,7 @@ fn start_and_watch(
     console: &Arc<Console>,
     stop: &AtomicBool,
     children: &mut Vec<Running>,
+    sup: &mut Supervisor,
 ) -> End {
     let (ready_tx, ready_rx) = mpsc::channel::<String>();
     let mut waiting: Vec<String> = Vec::new();
@@ -281,7 +290,8 @@ fn start_and_watch(
     if let Err(end) = wait_ready(&mut waiting, &ready_rx, stop, children) {
         return end;
     }
-    watch(settings, console, stop, children, sim_started)
+    sup.open_bus();
+    watch(settings, console, stop, children, sim_started, sup)
 }
 
 /// Waits until every process in `waiting` has printed `ready`.
@@ -331,8 +341,9 @@ fn watch(
     settings: &RunSettings,
     console: &Arc<Console>,
     stop: &AtomicBool,
-    children: &mut [Running],
+    children: &mut Vec<Running>,
     has_sim: bool,
+    sup: &mut Supervisor,
 ) -> End {
     let started = Instant::now();
     let mut status = StatusLine::new(&settings.instance);
@@ -357,12 +368,15 @@ fn watch(
                     };
                 }
             }
-            if let Some(end) = early_exit(children) {
-                return end;
+            if let Some(why) = sup.tick(children) {
+                return End::Failed(why);
             }
         } else {
+            if let Some(why) = sup.tick(children) {
+                return End::Failed(why);
+            }
             let mut all_done = true;
-            for c in children.iter_mut() {
+            for c in children.iter_mut().filter(|c| c.retired.is_none()) {
                 if !c.poll() {
                     all_done = false;
                 } else if let Some(st) = c.exit.filter(|s| !s.success()) {

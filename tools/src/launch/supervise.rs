@@ -32,6 +32,11 @@ pub struct Running {
     pub exit: Option<ExitStatus>,
     /// True when the launcher asked it to stop.
     pub stopped: bool,
+    /// When it was started.
+    pub started: Instant,
+    /// Set once it is no longer its slot's current process: "swapped out",
+    /// "died: …; restarted", "swap failed", "exited".
+    pub retired: Option<String>,
     readers: Vec<JoinHandle<()>>,
 }
 
@@ -53,7 +58,9 @@ impl Running {
 
     /// Its exit for the report.
     pub fn record(&self) -> ProcessExit {
-        ProcessExit::new(&self.name, self.child.id(), self.exit, self.stopped)
+        let mut e = ProcessExit::new(&self.name, self.child.id(), self.exit, self.stopped);
+        e.retired = self.retired.clone();
+        e
     }
 }
 
@@ -136,6 +143,8 @@ pub fn spawn(
         child,
         exit: None,
         stopped: false,
+        started: Instant::now(),
+        retired: None,
         readers,
     })
 }

@@ -169,6 +169,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let motion = bus.subscriber::<MotionState>()?;
     let cmd_req = bus.subscriber::<CommandRequest>()?;
     let push_req = bus.subscriber::<PushRequest>()?;
+    // Restarts and swaps, as the launcher saw them: they mark the gaps.
+    let events = bus.subscriber::<capstep_interfaces::ProcessEvent>()?;
     let ws = bus.waitset()?;
     let waiter = ws.waiter(&[
         &sensors, &command, &push, &truth, &state, &plan, &targets, &motion, &cmd_req, &push_req,
@@ -222,6 +224,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             log.request(&m)?;
         }
         while let Some(m) = push_req.try_recv()? {
+            log.request(&m)?;
+        }
+        while let Some(m) = events.try_recv()? {
+            tracing::info!(process = %m.process_name(), kind = m.kind, k = m.header.k, pid = m.pid, "process event");
             log.request(&m)?;
         }
         viewer.update(log, flush_all)?;

@@ -104,6 +104,21 @@ impl LogWriter {
             channels.insert(*topic, cid);
             stats.insert(schema::mcap_topic(topic), TopicStats::default());
         }
+        // The launcher's process events (a restart's gap, swaps): not a
+        // cycle topic, so not in TOPICS.
+        {
+            use capstep_interfaces::ProcessEvent;
+            let topic = ProcessEvent::TOPIC;
+            let json = schema::json_schema::<ProcessEvent>();
+            let sid = w.add_schema(
+                &schema::schema_name::<ProcessEvent>(),
+                "jsonschema",
+                json.to_string().as_bytes(),
+            )?;
+            let meta = BTreeMap::from([("bus_topic".to_owned(), topic.to_owned())]);
+            let cid = w.add_channel(sid, &schema::mcap_topic(topic), "json", &meta)?;
+            channels.insert(topic, cid);
+        }
         let none = BTreeMap::new();
         let sid = w.add_schema(
             schema::FRAME_TRANSFORMS,

@@ -1,0 +1,324 @@
+//! The hot-swap handshake of two motion processes, so that every cycle's
+//! JointTargets are published by exactly one of them.
+//!
+//! 1. The successor (`--takeover`, generation g + 1) builds its core from the
+//!    running process's MotionState[k₀], then **shadows** it: for every cycle
+//!    k > k₀ it reads the same inputs, steps its core without publishing, and
+//!    compares its MotionState[k] with the running one's. On a difference it
+//!    adopts the published state ([`MotionCore::adopt`]), keeping its own
+//!    history, so that after a few cycles it is in step exactly.
+//! 2. After [`SHADOW_MIN`] shadowed cycles, the last [`MATCHES_NEEDED`] of
+//!    them exact (or after [`SHADOW_MAX`] cycles whatever the match, e.g. a
+//!    program with other parameters), it sends READY.
+//! 3. The running process, at the next cycle k it handles, answers ACCEPT
+//!    with K = k + 2 and publishes through cycle K − 1: one whole cycle of
+//!    margin for the ACCEPT to arrive before the successor handles K.
+//! 4. The successor, at cycle K, sends ACTIVE and then publishes from K on.
+//! 5. The running process, at K, publishes nothing and waits for ACTIVE; then
+//!    it waits until the logger has recorded K − 1 (its samples live in its
+//!    shared memory) and exits. If the successor dies first, it resumes with
+//!    cycle K and sends ABORT (the successor exits on ABORT).
+
+use std::time::{Duration, Instant};
+
+use capstep_interfaces::bus::{Publisher, Subscriber, Waiter};
+use capstep_interfaces::messages::{
+    Handover, JointTargets, MotionState, HANDOVER_ABORT, HANDOVER_ACCEPT, HANDOVER_ACTIVE,
+    HANDOVER_READY,
+};
+
+use crate::{MotionCore, MotionOutput};
+
+/// Fewest shadowed cycles before READY.
+pub const SHADOW_MIN: u32 = 3;
+/// Consecutive exact matches with the running process needed for READY.
+pub const MATCHES_NEEDED: u32 = 2;
+/// Shadowed cycles after which READY is sent even without exact matches.
+pub const SHADOW_MAX: u32 = 50;
+/// Cycles between the ACCEPT and the first cycle of the successor.
+pub const ACCEPT_MARGIN: u64 = 2;
+/// Longest time the running process waits for its successor's ACTIVE while
+/// the successor lives; then it resumes.
+pub const ACTIVE_WAIT: Duration = Duration::from_secs(10);
+/// Longest time an exiting process waits for the logger to record its last
+/// cycle.
+pub const LOGGER_WAIT: Duration = Duration::from_secs(5);
+
+/// A successor in shadow mode.
+#[derive(Debug, Clone, Default)]
+pub struct Shadow {
+    pub shadowed: u32,
+    pub matched: u32,
+    /// Exact matches in a row, up to the last shadowed cycle.
+    pub in_a_row: u32,
+    /// Largest |q_shadow − q_running| seen, rad.
+    pub dq_max: f64,
+    pub ready_sent: bool,
+    /// The first cycle to publish, once the running process accepted.
+    pub accepted: Option<u64>,
+}
+
+/// What the successor learns from the handover topic.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Answer {
+    None,
+    Accepted(u64),
+    Aborted(u64),
+}
+
+impl Shadow {
+    /// Compares the shadow's output of cycle k with the running process's
+    /// MotionState[k] and JointTargets[k]; adopts the state when it differs.
+    pub fn compare(
+        &mut self,
+        core: &mut MotionCore,
+        out: &MotionOutput,
+        running: Option<&MotionState>,
+        running_targets: Option<&JointTargets>,
+    ) {
+        if let Some(jt) = running_targets {
+            let (a, b) = (out.targets.q.to_array(), jt.q.to_array());
+            let dq = a
+                .iter()
+                .zip(b)
+                .map(|(x, y)| (x - y).abs())
+                .fold(0.0, f64::max);
+            self.dq_max = self.dq_max.max(dq);
+        }
+        let Some(ms) = running else { return };
+        self.shadowed += 1;
+        let same = MotionState {
+            generation: 0,
+            ..out.state
+        } == MotionState {
+            generation: 0,
+            ..*ms
+        };
+        if same {
+            self.matched += 1;
+            self.in_a_row += 1;
+        } else {
+            self.in_a_row = 0;
+            core.adopt(ms);
+        }
+    }
+
+    /// True when READY should be sent now.
+    pub fn ready(&self) -> bool {
+        !self.ready_sent
+            && self.shadowed >= SHADOW_MIN
+            && (self.in_a_row >= MATCHES_NEEDED || self.shadowed >= SHADOW_MAX)
+    }
+
+    /// The READY message for cycle k.
+    pub fn ready_message(&self, generation: u64, k: u64) -> Handover {
+        Handover {
+            phase: HANDOVER_READY,
+            generation,
+            k,
+            pid: std::process::id(),
+            shadowed: self.shadowed,
+            matched: self.matched,
+            dq_max: self.dq_max,
+        }
+    }
+
+    /// Reads the running process's answers to successor `generation`.
+    pub fn poll(&mut self, sub: &Subscriber<Handover>, generation: u64) -> Answer {
+        while let Ok(Some(h)) = sub.try_recv() {
+            if h.generation != generation {
+                continue;
+            }
+            match h.phase {
+                HANDOVER_ACCEPT => self.accepted = Some(h.k),
+                HANDOVER_ABORT => return Answer::Aborted(h.k),
+                _ => {}
+            }
+        }
+        self.accepted.map_or(Answer::None, Answer::Accepted)
+    }
+}
+
+/// The running process's side: a successor it accepted.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Release {
+    /// The successor's first cycle K.
+    pub k: u64,
+    pub generation: u64,
+    pub successor_pid: u32,
+}
+
+/// A READY from successor `generation` among the pending handover messages.
+pub fn poll_ready(sub: &Subscriber<Handover>, generation: u64) -> Option<Handover> {
+    let mut ready = None;
+    while let Ok(Some(h)) = sub.try_recv() {
+        if h.generation == generation && h.phase == HANDOVER_READY {
+            ready = Some(h);
+        }
+    }
+    ready
+}
+
+/// The message of `phase` for successor `generation` at cycle k.
+pub fn message(phase: u8, generation: u64, k: u64) -> Handover {
+    Handover {
+        phase,
+        generation,
+        k,
+        pid: std::process::id(),
+        ..Handover::default()
+    }
+}
+
+/// How waiting for the successor ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Successor {
+    /// It sent ACTIVE for cycle K: it publishes now.
+    Active,
+    /// It died, or [`ACTIVE_WAIT`] passed: the running process resumes.
+    Gone,
+    /// SIGINT/SIGTERM.
+    Stop,
+}
+
+/// Waits for the ACTIVE of `r`'s successor on `sub` (attached to `waiter`).
+pub fn wait_active(
+    waiter: &Waiter<'_>,
+    sub: &Subscriber<Handover>,
+    r: &Release,
+) -> anyhow::Result<Successor> {
+    let t0 = Instant::now();
+    loop {
+        while let Some(h) = sub.try_recv()? {
+            if h.generation == r.generation && h.phase == HANDOVER_ACTIVE {
+                return Ok(Successor::Active);
+            }
+        }
+        if !process_alive(r.successor_pid) || t0.elapsed() > ACTIVE_WAIT {
+            return Ok(Successor::Gone);
+        }
+        if waiter.wait(Duration::from_millis(10))? == capstep_interfaces::bus::Wake::Stop {
+            return Ok(Successor::Stop);
+        }
+    }
+}
+
+/// Sends `msg` and keeps the publisher's subscribers connected.
+pub fn send(publisher: &Publisher<Handover>, msg: &Handover) -> anyhow::Result<()> {
+    publisher.publish(msg)?;
+    Ok(())
+}
+
+/// True while process `pid` exists and is not a zombie.
+pub fn process_alive(pid: u32) -> bool {
+    std::fs::read_to_string(format!("/proc/{pid}/stat"))
+        .map(|s| {
+            !s.rsplit(')')
+                .next()
+                .unwrap_or("")
+                .trim_start()
+                .starts_with('Z')
+        })
+        .unwrap_or(false)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use capstep_balance::controller::Balance;
+    use capstep_interfaces::messages::Header;
+    use capstep_model::robot::Robot;
+
+    use crate::{MotionInput, MotionParams};
+
+    fn core() -> MotionCore {
+        let b = Balance::new(Default::default()).unwrap();
+        MotionCore::new(MotionParams::default(), b, 0.01, Robot::builtin())
+    }
+
+    fn input(k: u64) -> MotionInput {
+        MotionInput {
+            header: Header {
+                k,
+                t: k as f64 * 0.01,
+                stamp_ns: 0,
+            },
+            v: [0.2, 0.0, 0.0],
+            ..Default::default()
+        }
+    }
+
+    /// A successor built from MotionState[k0] that shadows the running core
+    /// on the same inputs is in step exactly within a few cycles, and READY
+    /// follows the rule.
+    #[test]
+    fn a_shadow_gets_in_step_and_reports_ready() {
+        let mut running = core();
+        let mut last = None;
+        for k in 0..150 {
+            last = Some(running.step(&input(k)));
+        }
+        let s0 = last.unwrap().state;
+        let b = Balance::new(Default::default()).unwrap();
+        let mut succ =
+            MotionCore::from_state(MotionParams::default(), b, 0.01, Robot::builtin(), &s0);
+        assert_eq!(succ.generation(), running.generation() + 1);
+        let mut sh = Shadow::default();
+        let mut ready_at = None;
+        for k in 150..200 {
+            let a = running.step(&input(k));
+            let b = succ.step(&input(k));
+            sh.compare(&mut succ, &b, Some(&a.state), Some(&a.targets));
+            if sh.ready() && ready_at.is_none() {
+                ready_at = Some(k);
+                sh.ready_sent = true;
+            }
+        }
+        assert!(sh.shadowed == 50 && sh.in_a_row >= MATCHES_NEEDED, "{sh:?}");
+        let at = ready_at.expect("READY");
+        assert!(at < 150 + SHADOW_MAX as u64, "{at}");
+        // In step: the successor's next cycle equals the running one's.
+        let a = running.step(&input(200));
+        let b = succ.step(&input(200));
+        assert_eq!(a.targets.q, b.targets.q);
+        assert_eq!(b.targets.generation, a.targets.generation + 1);
+        assert!(sh.dq_max < 0.05, "{}", sh.dq_max);
+    }
+
+    #[test]
+    fn a_successor_with_other_params_reports_the_joint_difference() {
+        let mut running = core();
+        for k in 0..100 {
+            running.step(&input(k));
+        }
+        let b = Balance::new(Default::default()).unwrap();
+        let params = MotionParams {
+            com_height: MotionParams::default().com_height - 0.01,
+            ..MotionParams::default()
+        };
+        let s0 = running.step(&input(100)).state;
+        let mut succ = MotionCore::from_state(params, b, 0.01, Robot::builtin(), &s0);
+        let mut sh = Shadow::default();
+        let mut n = 0;
+        while !sh.ready() {
+            n += 1;
+            let k = 100 + n as u64;
+            let a = running.step(&input(k));
+            let o = succ.step(&input(k));
+            sh.compare(&mut succ, &o, Some(&a.state), Some(&a.targets));
+            assert!(n <= SHADOW_MAX, "no READY");
+        }
+        // Another CoM height gives other joint angles (dq) from the same
+        // state: the published state is still matched exactly, so READY
+        // comes at once, and dq_max tells the difference.
+        assert_eq!(sh.shadowed, n);
+        assert!(sh.dq_max > 1e-3, "{sh:?}");
+        assert!(n == SHADOW_MAX || sh.in_a_row >= MATCHES_NEEDED, "{sh:?}");
+    }
+
+    #[test]
+    fn own_process_is_alive_and_pid_zero_is_not_a_process() {
+        assert!(process_alive(std::process::id()));
+        assert!(!process_alive(u32::MAX));
+    }
+}

@@ -1,0 +1,132 @@
+//! The launch file's restart policy, acted on: what to do when a supervised
+//! process ends while the run goes on.
+
+use std::os::unix::process::ExitStatusExt;
+use std::process::ExitStatus;
+use std::time::Duration;
+
+use serde::{Deserialize, Serialize};
+
+use super::config::Restart;
+
+/// A process's restart settings (`restart`, `max_restarts`, `backoff_ms`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Policy {
+    pub restart: Restart,
+    /// Restarts allowed in one run; 0 with a restarting policy: unlimited.
+    pub max_restarts: u64,
+    pub backoff: Duration,
+}
+
+/// What the supervisor does about an exit.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Decision {
+    /// Start it again after the backoff.
+    Restart(Duration),
+    /// The run fails: why.
+    Fail(String),
+    /// It ended normally and is not restarted; the run goes on without it.
+    LetGo,
+}
+
+impl Policy {
+    /// The decision for an exit `status` after `restarts` restarts so far.
+    /// A failure is a non-zero exit status or a signal.
+    pub fn decide(&self, status: &ExitStatus, restarts: u64) -> Decision {
+        let failed = !status.success();
+        let wants = match self.restart {
+            Restart::Never => false,
+            Restart::OnFailure => failed,
+            Restart::Always => true,
+        };
+        if !wants {
+            return if failed {
+                Decision::Fail(format!("restart = \"{}\"", self.name()))
+            } else {
+                Decision::LetGo
+            };
+        }
+        if self.max_restarts > 0 && restarts >= self.max_restarts {
+            return Decision::Fail(format!(
+                "gave up after {restarts} restart(s) (max_restarts = {})",
+                self.max_restarts
+            ));
+        }
+        Decision::Restart(self.backoff)
+    }
+
+    fn name(&self) -> &'static str {
+        match self.restart {
+            Restart::Never => "never",
+            Restart::OnFailure => "on-failure",
+            Restart::Always => "always",
+        }
+    }
+}
+
+/// One restart, for the report's `restarts`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RestartRecord {
+    pub process: String,
+    /// Sim time of the last cycle the launcher had seen when the process
+    /// died, s (`None` before the first cycle).
+    pub at: Option<f64>,
+    /// That cycle.
+    pub cycle: Option<u64>,
+    /// How it ended: `exit status 3`, `killed by signal 9 (SIGKILL)`.
+    pub cause: String,
+    pub old_pid: u32,
+    /// The replacement's pid (0 when it could not be started).
+    pub new_pid: u32,
+    /// Wall time from the death being seen to the replacement's start, s.
+    pub downtime_s: f64,
+}
+
+/// The exit code or signal of `s`, for a process event: (code or −1, signal or 0).
+pub fn code_and_signal(s: &ExitStatus) -> (i32, i32) {
+    (s.code().unwrap_or(-1), s.signal().unwrap_or(0))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn exited(code: i32) -> ExitStatus {
+        ExitStatus::from_raw(code << 8)
+    }
+    fn killed(sig: i32) -> ExitStatus {
+        ExitStatus::from_raw(sig)
+    }
+    fn policy(restart: Restart, max: u64, ms: u64) -> Policy {
+        Policy {
+            restart,
+            max_restarts: max,
+            backoff: Duration::from_millis(ms),
+        }
+    }
+
+    #[test]
+    fn each_policy_decides_as_documented() {
+        let sigkill = killed(9);
+        assert_eq!(code_and_signal(&sigkill), (-1, 9));
+        assert_eq!(code_and_signal(&exited(3)), (3, 0));
+        let never = policy(Restart::Never, 0, 0);
+        assert!(matches!(never.decide(&sigkill, 0), Decision::Fail(w) if w.contains("never")));
+        assert_eq!(never.decide(&exited(0), 0), Decision::LetGo);
+        let on_failure = policy(Restart::OnFailure, 2, 250);
+        assert_eq!(
+            on_failure.decide(&sigkill, 0),
+            Decision::Restart(Duration::from_millis(250))
+        );
+        assert_eq!(
+            on_failure.decide(&exited(1), 1),
+            Decision::Restart(Duration::from_millis(250))
+        );
+        assert!(
+            matches!(on_failure.decide(&exited(1), 2), Decision::Fail(w) if w.contains("after 2 restart"))
+        );
+        assert_eq!(on_failure.decide(&exited(0), 0), Decision::LetGo);
+        let always = policy(Restart::Always, 0, 0);
+        assert_eq!(always.decide(&exited(0), 1000), Decision::Restart(Duration::ZERO));
+    }
+}

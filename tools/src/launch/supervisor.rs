@@ -1,0 +1,446 @@
+//! Supervision while the run goes on: restart policies, hot-swaps and the
+//! control socket's requests, one [`Supervisor::tick`] at a time.
+//!
+//! A process that ends unexpectedly is reported with its exit status or
+//! signal; its bus resources are removed at once (so that the others stop
+//! counting its publishers: motion then runs its inner loop instead of
+//! waiting for a plan), and it is restarted as its policy says. A restarted
+//! motion layer gets `--takeover-state` with the last MotionState seen.
+
+use std::collections::BTreeMap;
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use capstep_interfaces::{
+    ProcessEvent, EVENT_EXITED, EVENT_RESTARTED, EVENT_SWAPPED, EVENT_SWAP_FAILED,
+};
+use nix::sys::signal::{killpg, Signal};
+use serde_json::json;
+
+use super::cleanup::clean_instance;
+use super::config::LaunchConfig;
+use super::control::{self, Incoming, Request, Server};
+use super::monitor::Monitor;
+use super::output::Console;
+use super::plan::{Planned, SIMULATOR};
+use super::restart::{code_and_signal, Decision, Policy, RestartRecord};
+use super::supervise::{describe_exit, spawn, Running};
+use super::swap::{replacement, SwapJob, SwapRecord, OLD_EXIT_WAIT};
+
+/// A restart waiting for its backoff.
+struct Pending {
+    name: String,
+    due: Instant,
+    record: RestartRecord,
+    seen: Instant,
+}
+
+/// The supervisor's state across ticks.
+pub struct Supervisor {
+    planned: Vec<Planned>,
+    policies: BTreeMap<String, Policy>,
+    console: Arc<Console>,
+    instance: String,
+    monitor: Option<Monitor>,
+    control: Option<Server>,
+    pending: Vec<Pending>,
+    job: Option<SwapJob>,
+    restart_count: BTreeMap<String, u64>,
+    pub restarts: Vec<RestartRecord>,
+    pub swaps: Vec<SwapRecord>,
+}
+
+impl Supervisor {
+    pub fn new(cfg: &LaunchConfig, planned: &[Planned], instance: &str, console: Arc<Console>) -> Self {
+        let policies = cfg
+            .processes
+            .iter()
+            .map(|p| {
+                (
+                    p.name.clone(),
+                    Policy {
+                        restart: p.restart,
+                        max_restarts: p.max_restarts,
+                        backoff: Duration::from_millis(p.backoff_ms),
+                    },
+                )
+            })
+            .collect();
+        let control = match Server::start(instance) {
+            Ok(s) => Some(s),
+            Err(e) => {
+                console.note(&format!("no control socket (capstep swap/status will not reach this run): {e}"));
+                None
+            }
+        };
+        Self {
+            planned: planned.to_vec(),
+            policies,
+            console,
+            instance: instance.to_owned(),
+            monitor: None,
+            control,
+            pending: Vec::new(),
+            job: None,
+            restart_count: BTreeMap::new(),
+            restarts: Vec::new(),
+            swaps: Vec::new(),
+        }
+    }
+
+    /// Opens the bus ports (once the processes are up: the services exist).
+    pub fn open_bus(&mut self) {
+        match Monitor::open(&self.instance) {
+            Ok(m) => self.monitor = Some(m),
+            Err(e) => self.console.note(&format!("supervisor: no bus monitor: {e}")),
+        }
+    }
+
+    /// Leaves the bus (before the final cleanup of the instance).
+    pub fn close_bus(&mut self) {
+        self.monitor = None;
+    }
+
+    fn now(&self) -> (Option<f64>, Option<u64>) {
+        let h = self.monitor.as_ref().and_then(|m| m.now);
+        (h.map(|h| h.t), h.map(|h| h.k))
+    }
+
+    fn event(&self, kind: u8, name: &str, pid: u32, old_pid: u32, exit: Option<(i32, i32)>) {
+        if let Some(m) = &self.monitor {
+            let (code, signal) = exit.unwrap_or((0, 0));
+            m.event(ProcessEvent {
+                kind,
+                process: ProcessEvent::name_bytes(name),
+                pid,
+                old_pid,
+                code,
+                signal,
+                restarts: self.restart_count.get(name).copied().unwrap_or(0) as u32,
+                ..ProcessEvent::default()
+            });
+        }
+    }
+
+    /// One supervision step: exits, restarts, the swap, requests. Returns
+    /// why the run must end, if it must (a process failed for good).
+    pub fn tick(&mut self, children: &mut Vec<Running>) -> Option<String> {
+        let msgs = self.monitor.as_mut().map(|m| m.poll()).unwrap_or_default();
+        if let Some(job) = self.job.as_mut() {
+            job.observe(&msgs);
+        }
+        for i in 0..children.len() {
+            if children[i].retired.is_some() || children[i].name == SIMULATOR || !children[i].poll() {
+                continue;
+            }
+            if let Some(why) = self.exited(children, i) {
+                return Some(why);
+            }
+        }
+        self.swap_progress(children);
+        if let Some(why) = self.due_restarts(children) {
+            return Some(why);
+        }
+        let incoming: Vec<Incoming> = self
+            .control
+            .as_ref()
+            .map(|c| c.requests.try_iter().collect())
+            .unwrap_or_default();
+        for r in incoming {
+            self.request(r, children);
+        }
+        None
+    }
+
+    /// Child `i` has exited: a swap's end, or a failure to act on.
+    fn exited(&mut self, children: &mut [Running], i: usize) -> Option<String> {
+        let st = children[i].exit.expect("polled");
+        let pid = children[i].child.id();
+        let name = children[i].name.clone();
+        let how = describe_exit(&st);
+        if let Some(job) = &self.job {
+            if pid == job.new_pid && job.active.is_none() {
+                children[i].retired = Some("swap failed".into());
+                self.fail_swap(format!("the new process exited ({how}) before taking over"));
+                return None;
+            }
+            if pid == job.old_pid && job.active.is_some() && st.success() {
+                children[i].retired = Some("swapped out".into());
+                self.finish_swap();
+                return None;
+            }
+            if pid == job.old_pid {
+                // The running process died mid-swap: the new one cannot take
+                // over from it; the restart policy decides.
+                let new = job.new_pid;
+                if let Some(c) = children.iter_mut().find(|c| c.child.id() == new) {
+                    c.retired = Some("swap failed".into());
+                    let _ = killpg(c.pid(), Signal::SIGTERM);
+                }
+                self.fail_swap(format!("the running process died during the swap ({how})"));
+            }
+        }
+        // Its last MotionState before its resources go.
+        if let Some(m) = self.monitor.as_mut() {
+            m.poll();
+        }
+        if let Err(e) = clean_instance(&self.instance) {
+            self.console.note(&format!("bus cleanup after {name}: {e}"));
+        }
+        self.event(EVENT_EXITED, &name, pid, 0, Some(code_and_signal(&st)));
+        let (at, cycle) = self.now();
+        let count = self.restart_count.get(&name).copied().unwrap_or(0);
+        let policy = self.policies.get(&name).copied().unwrap_or(Policy {
+            restart: super::config::Restart::Never,
+            max_restarts: 0,
+            backoff: Duration::ZERO,
+        });
+        let at_text = at.map_or_else(String::new, |t| format!(" at sim time {t:.3} s"));
+        match policy.decide(&st, count) {
+            Decision::Restart(backoff) => {
+                self.console.note(&format!(
+                    "{name} (pid {pid}) died{at_text}: {how}; restarting in {} ms (restart {})",
+                    backoff.as_millis(),
+                    count + 1
+                ));
+                children[i].retired = Some(format!("died: {how}; restarted"));
+                self.pending.push(Pending {
+                    name: name.clone(),
+                    due: Instant::now() + backoff,
+                    seen: Instant::now(),
+                    record: RestartRecord {
+                        process: name,
+                        at,
+                        cycle,
+                        cause: how,
+                        old_pid: pid,
+                        new_pid: 0,
+                        downtime_s: 0.0,
+                    },
+                });
+                None
+            }
+            Decision::LetGo => {
+                self.console.note(&format!("{name} (pid {pid}) exited{at_text} ({how}); not restarted"));
+                children[i].retired = Some("exited".into());
+                None
+            }
+            Decision::Fail(why) => Some(format!("{name} exited unexpectedly ({how}){at_text}; {why}")),
+        }
+    }
+
+    fn due_restarts(&mut self, children: &mut Vec<Running>) -> Option<String> {
+        let now = Instant::now();
+        let due: Vec<Pending> = {
+            let (due, wait): (Vec<_>, Vec<_>) =
+                std::mem::take(&mut self.pending).into_iter().partition(|p| p.due <= now);
+            self.pending = wait;
+            due
+        };
+        for mut p in due {
+            let Some(index) = self.planned.iter().position(|q| q.name == p.name) else {
+                continue;
+            };
+            let mut plan = self.planned[index].clone();
+            if plan.is_node && p.name == "motion" {
+                if let Some(ms) = self.monitor.as_ref().and_then(|m| m.motion_state) {
+                    if let Ok(j) = serde_json::to_string(&ms) {
+                        plan.args.push("--takeover-state".into());
+                        plan.args.push(j.into());
+                    }
+                }
+            }
+            match spawn(&plan, index, &self.console, None) {
+                Ok(r) => {
+                    p.record.new_pid = r.child.id();
+                    p.record.downtime_s = p.seen.elapsed().as_secs_f64();
+                    *self.restart_count.entry(p.name.clone()).or_default() += 1;
+                    self.console.note(&format!(
+                        "restarted {} (pid {}, was {})",
+                        p.name, p.record.new_pid, p.record.old_pid
+                    ));
+                    self.event(EVENT_RESTARTED, &p.name, p.record.new_pid, p.record.old_pid, None);
+                    children.push(r);
+                    self.restarts.push(p.record);
+                }
+                Err(e) => {
+                    self.restarts.push(p.record);
+                    return Some(format!("{} could not be restarted: {e}", p.name));
+                }
+            }
+        }
+        None
+    }
+
+    fn request(&mut self, r: Incoming, children: &mut Vec<Running>) {
+        let answer = match &r.request {
+            Request::Status => self.status(children),
+            Request::Swap {
+                process,
+                argv,
+                params_json,
+                timeout_s,
+            } => match self.start_swap(children, process, argv.as_deref(), params_json.as_deref(), *timeout_s) {
+                Ok(()) => {
+                    // Answered when it ends.
+                    if let Some(job) = self.job.as_mut() {
+                        job.reply = r.reply;
+                    }
+                    return;
+                }
+                Err(e) => control::error(&e),
+            },
+        };
+        let _ = r.reply.send(answer);
+    }
+
+    fn start_swap(
+        &mut self,
+        children: &mut Vec<Running>,
+        process: &str,
+        argv: Option<&[String]>,
+        params_json: Option<&str>,
+        timeout_s: f64,
+    ) -> Result<(), String> {
+        if process != "motion" {
+            return Err(format!("only the motion process can be swapped, not '{process}'"));
+        }
+        if self.job.is_some() {
+            return Err("a swap is already in progress".into());
+        }
+        if !(timeout_s.is_finite() && timeout_s > 0.0 && timeout_s <= 240.0) {
+            return Err(format!("--timeout: expected 0 < s <= 240, found {timeout_s}"));
+        }
+        let old = children
+            .iter_mut()
+            .rev()
+            .find(|c| c.name == process && c.retired.is_none())
+            .ok_or_else(|| format!("no running '{process}' process"))?;
+        if old.poll() {
+            return Err(format!("no running '{process}' process"));
+        }
+        let old_pid = old.child.id();
+        let index = self
+            .planned
+            .iter()
+            .position(|p| p.name == process)
+            .ok_or_else(|| format!("'{process}' is not in the launch file"))?;
+        let plan = replacement(&self.planned[index], argv, params_json)?;
+        let new = spawn(&plan, index, &self.console, None)
+            .map_err(|e| format!("the new process failed to start: {} ({e})", plan.program.display()))?;
+        let new_pid = new.child.id();
+        self.console.note(&format!(
+            "swap: started {process} (pid {new_pid}) to take over from pid {old_pid}: {}",
+            plan.display()
+        ));
+        children.push(new);
+        let (tx, _) = std::sync::mpsc::channel();
+        self.job = Some(SwapJob {
+            process: process.to_owned(),
+            reply: tx,
+            old_pid,
+            new_pid,
+            started: Instant::now(),
+            timeout: Duration::from_secs_f64(timeout_s),
+            ready: None,
+            accepted: None,
+            active: None,
+            active_since: None,
+            aborted: None,
+        });
+        Ok(())
+    }
+
+    fn swap_progress(&mut self, children: &mut [Running]) {
+        let Some(job) = &self.job else { return };
+        if let Some(why) = job.failure() {
+            let new = job.new_pid;
+            if let Some(c) = children.iter_mut().find(|c| c.child.id() == new) {
+                c.retired = Some("swap failed".into());
+                let _ = killpg(c.pid(), Signal::SIGTERM);
+            }
+            self.fail_swap(why);
+            return;
+        }
+        if job.active_since.is_some_and(|t| t.elapsed() > OLD_EXIT_WAIT) {
+            let old = job.old_pid;
+            if let Some(c) = children.iter_mut().find(|c| c.child.id() == old) {
+                self.console.note("swap: the old process did not exit after the handover: stopping it");
+                c.retired = Some("swapped out".into());
+                c.stopped = true;
+                let _ = killpg(c.pid(), Signal::SIGTERM);
+            }
+            self.finish_swap();
+        }
+    }
+
+    fn finish_swap(&mut self) {
+        let Some(job) = self.job.take() else { return };
+        let at = self.monitor.as_ref().and_then(|m| m.now).map(|h| h.t);
+        let rec = job.record(None, at);
+        self.console.note(&format!(
+            "swap: pid {} took over from pid {} at cycle {} ({} cycles shadowed, {} exact, max |dq| {:.2e} rad)",
+            rec.new_pid,
+            rec.old_pid,
+            rec.k.unwrap_or(0),
+            rec.shadowed,
+            rec.matched,
+            rec.dq_max
+        ));
+        self.event(EVENT_SWAPPED, &job.process, rec.new_pid, rec.old_pid, None);
+        let _ = job.reply.send(json!({"ok": true, "swap": rec}));
+        self.swaps.push(rec);
+    }
+
+    fn fail_swap(&mut self, why: String) {
+        let Some(job) = self.job.take() else { return };
+        self.console.note(&format!("swap failed: {why}; pid {} keeps running", job.old_pid));
+        let rec = job.record(Some(why.clone()), None);
+        self.event(EVENT_SWAP_FAILED, &job.process, rec.new_pid, rec.old_pid, None);
+        let _ = job.reply.send(json!({"ok": false, "error": why, "swap": rec}));
+        self.swaps.push(rec);
+    }
+
+    /// The answer to `capstep status`.
+    pub fn status(&mut self, children: &mut [Running]) -> serde_json::Value {
+        let mut rows = Vec::new();
+        for c in children.iter_mut() {
+            let running = !c.poll();
+            let swapping = self.job.as_ref().is_some_and(|j| j.new_pid == c.child.id());
+            let state = match (&c.retired, running) {
+                _ if swapping => "taking over".to_owned(),
+                (None, true) => "running".to_owned(),
+                (Some(r), true) => format!("stopping ({r})"),
+                (Some(r), false) => r.clone(),
+                (None, false) => format!("exited ({})", c.exit.as_ref().map(describe_exit).unwrap_or_default()),
+            };
+            let last = self.monitor.as_ref().and_then(|m| m.last_cycle.get(c.name.as_str()).copied());
+            rows.push(json!({
+                "name": c.name,
+                "pid": c.child.id(),
+                "state": state,
+                "current": c.retired.is_none() && !swapping,
+                "uptime_s": c.started.elapsed().as_secs_f64(),
+                "restarts": self.restart_count.get(&c.name).copied().unwrap_or(0),
+                "last_cycle": last,
+            }));
+        }
+        let (t, k) = self.now();
+        json!({
+            "ok": true,
+            "instance": self.instance,
+            "sim": {"t": t, "k": k},
+            "swaps": self.swaps.iter().filter(|s| s.ok).count(),
+            "swap_in_progress": self.job.is_some(),
+            "restarts": self.restarts.len(),
+            "processes": rows,
+        })
+    }
+
+    /// Ends a pending swap when the run ends.
+    pub fn finish(&mut self) {
+        if self.job.is_some() {
+            self.fail_swap("the run ended".into());
+        }
+    }
+}

@@ -1,0 +1,155 @@
+//! Faults during a lockstep walk with pushes: each layer (motion, estimator,
+//! balance) is killed with SIGKILL in turn; the launcher reports which one
+//! and how it died, restarts it (restart = "on-failure"), the run goes on to
+//! its end without hanging or missing a cycle, the report lists every
+//! restart, and the log marks each gap with the launcher's events.
+
+mod common;
+
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+use serde_json::Value;
+
+use common::EXE;
+
+fn status(inst: &str) -> Option<Value> {
+    let o = Command::new(EXE)
+        .args(["status", "--instance", inst, "--json"])
+        .output()
+        .ok()?;
+    o.status
+        .success()
+        .then(|| serde_json::from_slice(&o.stdout).ok())
+        .flatten()
+}
+
+/// The current process `name` of the run: (pid, restarts).
+fn current(s: &Value, name: &str) -> (u64, u64) {
+    s["processes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|p| p["name"] == name && p["current"] == true)
+        .map(|p| (p["pid"].as_u64().unwrap(), p["restarts"].as_u64().unwrap()))
+        .unwrap_or_else(|| panic!("no current {name}: {s}"))
+}
+
+/// Waits until `ok(status)` holds.
+fn wait(inst: &str, what: &str, ok: impl Fn(&Value) -> bool) -> Value {
+    let t0 = Instant::now();
+    loop {
+        if let Some(s) = status(inst).filter(|s| ok(s)) {
+            return s;
+        }
+        assert!(t0.elapsed() < Duration::from_secs(60), "{what}");
+        std::thread::sleep(Duration::from_millis(30));
+    }
+}
+
+/// The default launch file with `restart = "on-failure"` for the layers.
+pub fn restarting_launch_file(dir: &std::path::Path) -> std::path::PathBuf {
+    let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../launch.toml"))
+        .unwrap();
+    let mut out = String::new();
+    for line in text.lines() {
+        if line.starts_with("scenario = ") {
+            continue;
+        }
+        out += line;
+        out += "\n";
+        if ["[process.estimator]", "[process.balance]", "[process.motion]"].contains(&line) {
+            out += "restart = \"on-failure\"\nmax_restarts = 3\n";
+        }
+    }
+    let f = dir.join("launch.toml");
+    std::fs::write(&f, out).unwrap();
+    f
+}
+
+#[test]
+fn each_layer_killed_in_turn_is_restarted_and_the_run_goes_on() {
+    let d = common::dir("faults");
+    let inst = format!("faults-{}", std::process::id());
+    let log = d.join("run.mcap");
+    let rep = d.join("report.json");
+    let scenario = concat!(env!("CARGO_MANIFEST_DIR"), "/../scenarios/swap-pushes.toml");
+    let launcher = Command::new(EXE)
+        .arg("launch")
+        .arg(restarting_launch_file(&d))
+        .args(["--lockstep", "--instance", &inst, "--scenario", scenario])
+        .arg("--log")
+        .arg(&log)
+        .arg("--report")
+        .arg(&rep)
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut killed = Vec::new();
+    let mut k = 200;
+    for layer in ["motion", "estimator", "balance"] {
+        let s = wait(&inst, "the run goes on", |s| s["sim"]["k"].as_u64() >= Some(k));
+        let (pid, _) = current(&s, layer);
+        nix::sys::signal::kill(
+            nix::unistd::Pid::from_raw(pid as i32),
+            nix::sys::signal::Signal::SIGKILL,
+        )
+        .unwrap();
+        killed.push(pid);
+        let s = wait(&inst, "restarted", |s| current(s, layer).1 == 1);
+        assert_ne!(current(&s, layer).0, pid);
+        k = s["sim"]["k"].as_u64().unwrap() + 150;
+        assert!(k < 1900, "the run ended too soon: {s}");
+    }
+    let out = launcher.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    // The launcher names the layer and how it died.
+    for (layer, pid) in ["motion", "estimator", "balance"].iter().zip(&killed) {
+        let said = format!("{layer} (pid {pid}) died at sim time");
+        let line = err.lines().find(|l| l.contains(&said)).expect(&said);
+        assert!(line.contains("killed by signal 9 (SIGKILL)"), "{line}");
+    }
+    let r: Value = serde_json::from_str(&std::fs::read_to_string(&rep).unwrap()).unwrap();
+    assert_eq!(r["outcome"], "completed", "{err}");
+    // Lockstep: the simulator waited for the restarted motion layer; no
+    // cycle went without targets.
+    assert_eq!(r["cycles"], 2000);
+    assert_eq!(r["missed_deadlines"], 0);
+    assert_eq!(r["latency_us"]["samples"], 2000, "{r}");
+    // A restarted motion layer takes over from the last MotionState: the
+    // robot keeps walking through its restart.
+    let restarts = r["restarts"].as_array().unwrap();
+    let names: Vec<_> = restarts.iter().map(|x| x["process"].as_str().unwrap()).collect();
+    assert_eq!(names, ["motion", "estimator", "balance"], "{r}");
+    for (x, pid) in restarts.iter().zip(&killed) {
+        assert_eq!(x["cause"], "killed by signal 9 (SIGKILL)");
+        assert_eq!(x["old_pid"].as_u64(), Some(*pid));
+        assert!(x["new_pid"].as_u64() > Some(0));
+        assert!(x["at"].as_f64().unwrap() >= 2.0, "{x}");
+    }
+    assert!(
+        r["fall_time"].as_f64().is_none_or(|t| t > restarts[0]["at"].as_f64().unwrap() + 2.0),
+        "fell right after the motion restart: {r}"
+    );
+    // The log kept recording through the restarts, and marks each gap with
+    // the launcher's events: EXITED (1) then RESTARTED (2), per layer.
+    assert!(r["log"]["cycles"].as_u64() == Some(2001), "{r}");
+    let script = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/swap_continuity.py");
+    if let Ok(o) = Command::new("python3").arg(script).arg(&log).output() {
+        if o.status.success() {
+            let c: Value = serde_json::from_slice(&o.stdout).unwrap();
+            assert_eq!(c["gaps"], serde_json::json!([]), "{c}");
+            assert_eq!(c["duplicates"], serde_json::json!([]), "{c}");
+            let ev: Vec<_> = c["events"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|e| (e["kind"].as_u64().unwrap(), e["signal"].as_i64().unwrap()))
+                .collect();
+            assert_eq!(ev, [(1, 9), (2, 0), (1, 9), (2, 0), (1, 9), (2, 0)], "{c}");
+        }
+    }
+    let _ = std::fs::remove_dir_all(&d);
+}

@@ -1,0 +1,60 @@
+#!/usr/bin/env python3
+"""Continuity of the joint targets across hot-swaps, from a capstep log
+(read with the Python `mcap` package, independent of capstep's reader).
+
+Prints one JSON object:
+- cycles: cycles with JointTargets; duplicates: cycles published more than
+  once (two motion processes at once); gaps: cycles in the range with none;
+- swaps: [{k, from, to, dq}] for every cycle whose generation differs from
+  the previous cycle's, dq the largest |q[k] - q[k-1]| over the joints, rad;
+- dq_max_normal: the largest |q[k] - q[k-1]| over every other cycle, rad;
+- events: the launcher's process events (/events) as logged.
+"""
+import json
+import sys
+
+from mcap.reader import make_reader
+
+
+def main(path):
+    q = {}
+    gen = {}
+    dupes = []
+    events = []
+    with open(path, "rb") as f:
+        for _schema, channel, message in make_reader(f).iter_messages():
+            if channel.topic == "/joint_targets":
+                m = json.loads(message.data)
+                k = m["header"]["k"]
+                legs = m["q"]
+                vals = [legs[s][j] for s in ("left", "right") for j in sorted(legs[s])]
+                if k in q:
+                    dupes.append(k)
+                q[k] = vals
+                gen[k] = m["generation"]
+            elif channel.topic == "/events":
+                events.append(json.loads(message.data))
+    ks = sorted(q)
+    gaps = [k for k in range(ks[0], ks[-1] + 1) if k not in q] if ks else []
+    swaps = []
+    normal = 0.0
+    for a, b in zip(ks, ks[1:]):
+        if b != a + 1:
+            continue
+        dq = max(abs(x - y) for x, y in zip(q[a], q[b]))
+        if gen[b] != gen[a]:
+            swaps.append({"k": b, "from": gen[a], "to": gen[b], "dq": dq})
+        else:
+            normal = max(normal, dq)
+    print(json.dumps({
+        "cycles": len(ks),
+        "duplicates": dupes,
+        "gaps": gaps,
+        "swaps": swaps,
+        "dq_max_normal": normal,
+        "events": events,
+    }))
+
+
+if __name__ == "__main__":
+    main(sys.argv[1])
