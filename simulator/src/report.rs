@@ -47,6 +47,9 @@ pub struct LatencyReport {
     pub samples: usize,
     pub p50: Option<f64>,
     pub p99: Option<f64>,
+    /// 99.9th percentile (nearest rank).
+    #[serde(default)]
+    pub p999: Option<f64>,
     pub max: Option<f64>,
 }
 
@@ -67,6 +70,7 @@ impl LatencyReport {
             samples: v.len(),
             p50: rank(0.50),
             p99: rank(0.99),
+            p999: rank(0.999),
             max: v.last().map(|&x| x as f64 / 1e3),
         }
     }
@@ -121,7 +125,16 @@ mod tests {
         assert_eq!(r.samples, 100);
         assert_eq!(r.p50, Some(50.0));
         assert_eq!(r.p99, Some(99.0));
+        // 100 samples: rank ceil(99.9) = 100, the largest.
+        assert_eq!(r.p999, Some(100.0));
         assert_eq!(r.max, Some(100.0));
+        // 2000 samples 1..=2000 µs: p99.9 is rank 1998.
+        let ns: Vec<u64> = (1..=2000).map(|x| x * 1000).collect();
+        let r = LatencyReport::from_ns(&ns);
+        assert_eq!(
+            (r.p50, r.p99, r.p999),
+            (Some(1000.0), Some(1980.0), Some(1998.0))
+        );
         let r = LatencyReport::from_ns(&[7000]);
         assert_eq!((r.p50, r.p99, r.max), (Some(7.0), Some(7.0), Some(7.0)));
         assert_eq!(LatencyReport::from_ns(&[]).p50, None);

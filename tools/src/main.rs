@@ -9,6 +9,7 @@ use clap::{Parser, Subcommand};
 
 // Subcommand modules: one file each.
 mod balance_eval;
+mod bench;
 mod bus_probe;
 mod cmd;
 mod echo;
@@ -57,6 +58,8 @@ enum Cmd {
     /// Push-recovery experiments of many real lockstep runs: push-map, random-pushes.
     #[command(subcommand)]
     Experiment(experiment::ExperimentCmd),
+    /// Measure the process pipeline: realtime latency and CPU, or lockstep speed (--speed).
+    Bench(bench::BenchArgs),
     /// End-to-end probes of the bus (for tests).
     #[command(subcommand, hide = true)]
     BusProbe(bus_probe::ProbeCmd),
@@ -85,6 +88,9 @@ fn main() -> ExitCode {
         .with_writer(std::io::stderr)
         .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
         .init();
+    if let Some(w) = launch::rt::mlock_from_env() {
+        tracing::warn!("{w}");
+    }
     let cli = Cli::parse();
     let result: anyhow::Result<ExitCode> = match cli.cmd {
         Cmd::Node(node) => match node {
@@ -108,6 +114,7 @@ fn main() -> ExitCode {
         Cmd::Swap(args) => swap::swap(args),
         Cmd::Status(args) => swap::status(args),
         Cmd::Experiment(cmd) => experiment::run(cmd),
+        Cmd::Bench(args) => bench::run(args),
         Cmd::BusProbe(cmd) => bus_probe::run(cmd),
     };
     match result {

@@ -66,6 +66,8 @@ pub struct ProcessSpec {
     /// The layer's parameters, validated, as JSON; `None` when the table has
     /// no `params`.
     pub params: Option<serde_json::Value>,
+    /// Optional real-time scheduling: keys `priority`, `cpus`, `mlock`.
+    pub rt: super::rt::RtSpec,
 }
 
 /// A parsed, checked launch file.
@@ -312,3 +314,55 @@ fn process(doc: &Doc<'_>, name: &str, t: &mut Tab<'_, '_>) -> Result<ProcessSpec
         params,
     })
 }
+    let rt = rt_spec(doc, t)?;
+        rt,
+    })
+}
+
+/// `priority = 1..=99` (SCHED_FIFO), `cpus = [0, 1]` (affinity), `mlock = true`.
+fn rt_spec(doc: &Doc<'_>, t: &mut Tab<'_, '_>) -> Result<super::rt::RtSpec, ConfigError> {
+    use super::rt::MAX_PRIORITY;
+    let priority = match t.u64("priority")? {
+        None => None,
+        Some(At { value, line }) if !(1..=MAX_PRIORITY).contains(&value) => {
+            return Err(err(
+                doc,
+                line,
+                "priority",
+                format!("expected a SCHED_FIFO priority 1..={MAX_PRIORITY}, found {value}"),
+            ))
+        }
+        Some(At { value, .. }) => u8::try_from(value).ok(),
+    };
+    let cpus = match t.raw("cpus") {
+        None => None,
+        Some((v, span)) => {
+            let list = match v.get_ref() {
+                toml::de::DeValue::Array(items) if !items.is_empty() => items
+                    .iter()
+                    .map(|i| match i.get_ref() {
+                        toml::de::DeValue::Integer(n) => {
+                            usize::from_str_radix(&n.as_str().replace('_', ""), n.radix()).ok()
+                        }
+                        _ => None,
+                    })
+                    .collect::<Option<Vec<usize>>>(),
+                _ => None,
+            };
+            Some(list.ok_or_else(|| {
+                doc.error(
+                    &span,
+                    "cpus",
+                    format!(
+                        "expected a non-empty array of CPU indices >= 0, found {}",
+                        super::toml_read::describe(v.get_ref())
+                    ),
+                )
+            })?)
+        }
+    };
+    let mlock = t.bool("mlock")?.is_some_and(|a| a.value);
+    Ok(super::rt::RtSpec {
+        priority,
+        cpus,
+        mlock,

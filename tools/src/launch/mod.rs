@@ -19,6 +19,7 @@ mod params;
 mod plan;
 mod report;
 mod restart;
+pub mod rt;
 mod run;
 mod status;
 mod supervise;
@@ -115,6 +116,12 @@ pub fn load(file: Option<&Path>) -> Result<LaunchConfig, ConfigError> {
             LaunchConfig::parse(EMBEDDED_NAME, &dir, EMBEDDED_LAUNCH)
         }
     }
+}
+
+/// Runs an already loaded (and possibly adjusted) launch configuration, as
+/// `capstep launch` does after reading the file (used by `capstep bench`).
+pub fn run_config(cfg: LaunchConfig, args: LaunchArgs) -> anyhow::Result<ExitCode> {
+    run::run(cfg, args)
 }
 
 /// Runs `capstep launch`.

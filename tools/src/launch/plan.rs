@@ -59,6 +59,8 @@ pub struct Planned {
     pub is_node: bool,
     /// Wait for its `ready` line before starting the simulator.
     pub wait_ready: bool,
+    /// Real-time scheduling, applied by the launcher after the spawn.
+    pub rt: super::rt::RtSpec,
 }
 
 impl Planned {
@@ -111,6 +113,7 @@ fn plan_one(
     if let Some(j) = &params {
         env.insert("CAPSTEP_PARAMS_JSON".to_owned(), j.clone());
     }
+    env.extend(p.rt.env());
     env.extend(p.env.iter().map(|(k, v)| (k.clone(), v.clone())));
 
     if p.program.is_none() && !run.nodes.is_empty() && !run.nodes.contains(&p.name) {
@@ -204,6 +207,7 @@ fn plan_one(
         env,
         is_node,
         wait_ready: p.name != SIMULATOR && p.wait_ready.unwrap_or(is_node),
+        rt: p.rt.clone(),
     })
 }
 

@@ -1,0 +1,59 @@
+//! `capstep bench`: one short real run of the process pipeline in realtime,
+//! checking the JSON it prints (fields present, values consistent with the
+//! run; no absolute timing thresholds: the machine is shared).
+
+use std::process::Command;
+
+const EXE: &str = env!("CARGO_BIN_EXE_capstep");
+
+#[test]
+fn realtime_bench_prints_latency_missed_deadlines_and_cpu_per_process() {
+    let instance = format!("test-bench-{}", std::process::id());
+    let out = Command::new(EXE)
+        .args(["bench", "--rate", "200", "--duration", "2", "--json"])
+        .args(["--instance", &instance])
+        .output()
+        .expect("run capstep bench");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "exit {:?}\n{stderr}", out.status);
+    let j: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap_or_else(|e| {
+        panic!(
+            "stdout is not JSON ({e}):\n{}",
+            String::from_utf8_lossy(&out.stdout)
+        )
+    });
+    assert_eq!(j["rate_hz"], 200.0);
+    assert_eq!(j["duration_s"], 2.0);
+    // physics = the smallest whole multiple of 200 Hz that is >= 1000 Hz.
+    assert_eq!(j["physics_hz"], 1000.0);
+    // 2 s at 200 Hz: 400 cycles, each either measured or missed.
+    assert_eq!(j["cycles"], 400);
+    let missed = j["missed_deadlines"].as_u64().expect("missed_deadlines");
+    let l = &j["latency_us"];
+    let samples = l["samples"].as_u64().expect("samples");
+    assert_eq!(samples + missed, 400, "{j}");
+    let p = |k: &str| {
+        l[k].as_f64()
+            .unwrap_or_else(|| panic!("latency_us.{k}: {j}"))
+    };
+    // Percentiles are ordered and positive; a late target still arrives
+    // within the next period at most: max < 2 periods (10 ms).
+    assert!(0.0 < p("p50"), "{j}");
+    assert!(
+        p("p50") <= p("p99") && p("p99") <= p("p999") && p("p999") <= p("max"),
+        "{j}"
+    );
+    assert!(p("max") < 10_000.0, "{j}");
+    // Every process of the pipeline has a CPU figure between 0 and 100 %
+    // of one core; the simulator, which steps the physics, uses some.
+    let cpu = j["cpu"].as_object().expect("cpu");
+    for name in ["simulator", "estimator", "balance", "motion"] {
+        let c = cpu.get(name).and_then(|v| v.as_f64());
+        assert!(
+            c.is_some_and(|c| (0.0..=100.0).contains(&c)),
+            "cpu.{name}: {j}"
+        );
+    }
+    assert!(cpu["simulator"].as_f64().unwrap() > 0.0, "{j}");
+    assert_eq!(j["fell"], false, "{j}");
+}
