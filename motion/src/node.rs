@@ -19,8 +19,8 @@ use capstep_balance::params::Params as BalanceParams;
 use capstep_interfaces::bus::{Bus, InstanceName, Wake, DEFAULT_INSTANCE};
 use capstep_interfaces::config::params_from_json;
 use capstep_interfaces::messages::{
-    Command, Handover, JointTargets, LogAck, MotionState, Sensors, State, StepPlan,
-    HANDOVER_ABORT, HANDOVER_ACCEPT, HANDOVER_ACTIVE,
+    Command, Handover, JointTargets, LogAck, MotionState, Sensors, State, StepPlan, HANDOVER_ABORT,
+    HANDOVER_ACCEPT, HANDOVER_ACTIVE,
 };
 use capstep_model::robot::Robot;
 
@@ -112,7 +112,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let mut catch_up_from = None;
     let mut core = if let Some(json) = &args.takeover_state {
         let s: MotionState = serde_json::from_str(json).context("--takeover-state")?;
-        tracing::info!(k = s.header.k, generation = s.generation + 1, "restarting from the last MotionState");
+        tracing::info!(
+            k = s.header.k,
+            generation = s.generation + 1,
+            "restarting from the last MotionState"
+        );
         catch_up_from = Some(s.header.k);
         MotionCore::from_state(params, balance, dt, robot, &s)
     } else if args.takeover {
@@ -126,7 +130,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 .context("--takeover: no MotionState published within 2 s")?;
             last.latest()?.unwrap_or(s)
         };
-        tracing::info!(k = s.header.k, generation = s.generation + 1, "shadowing the running motion process");
+        tracing::info!(
+            k = s.header.k,
+            generation = s.generation + 1,
+            "shadowing the running motion process"
+        );
         catch_up_from = Some(s.header.k);
         running_ports = Some((last, running_targets));
         MotionCore::from_state(params, balance, dt, robot, &s)
@@ -185,14 +193,15 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 // Re-check the publishers every 10 ms: one that dies does
                 // not notify.
                 let slice = deadline.min(Instant::now() + Duration::from_millis(10));
-                let w = waiter.wait_until(slice, || {
-                    // A cycle-ahead plan is kept for the next cycle: none for this one.
-                    got = plan.take_cycle(k).unwrap_or(None);
-                    // No balance or no estimator process: no plan will come.
-                    Ok(got.is_some()
-                        || plan.publisher_count() == 0
-                        || state.publisher_count() == 0)
-                })?;
+                let w =
+                    waiter.wait_until(slice, || {
+                        // A cycle-ahead plan is kept for the next cycle: none for this one.
+                        got = plan.take_cycle(k).unwrap_or(None);
+                        // No balance or no estimator process: no plan will come.
+                        Ok(got.is_some()
+                            || plan.publisher_count() == 0
+                            || state.publisher_count() == 0)
+                    })?;
                 if w != Wake::Timeout || Instant::now() >= deadline {
                     break w;
                 }
@@ -276,20 +285,29 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             };
             let mut ms = None;
             let mut jt = None;
-            rw.wait_until(Instant::now() + plan_wait.max(Duration::from_millis(20)), || {
-                if ms.is_none() {
-                    ms = running_state.take_cycle(k).unwrap_or(None);
-                }
-                if jt.is_none() {
-                    jt = running_targets.take_cycle(k).unwrap_or(None);
-                }
-                Ok(ms.is_some() && jt.is_some())
-            })?;
+            rw.wait_until(
+                Instant::now() + plan_wait.max(Duration::from_millis(20)),
+                || {
+                    if ms.is_none() {
+                        ms = running_state.take_cycle(k).unwrap_or(None);
+                    }
+                    if jt.is_none() {
+                        jt = running_targets.take_cycle(k).unwrap_or(None);
+                    }
+                    Ok(ms.is_some() && jt.is_some())
+                },
+            )?;
             sh.compare(&mut core, &out, ms.as_ref(), jt.as_ref());
             if sh.ready() {
                 sh.ready_sent = true;
                 handover::send(&handover_pub, &sh.ready_message(generation, k))?;
-                tracing::info!(k, shadowed = sh.shadowed, matched = sh.matched, dq_max = sh.dq_max, "ready to take over");
+                tracing::info!(
+                    k,
+                    shadowed = sh.shadowed,
+                    matched = sh.matched,
+                    dq_max = sh.dq_max,
+                    "ready to take over"
+                );
             }
             continue;
         }
@@ -305,7 +323,15 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                     &handover_pub,
                     &handover::message(HANDOVER_ACCEPT, generation + 1, first),
                 )?;
-                tracing::info!(k, first, successor = r.pid, shadowed = r.shadowed, matched = r.matched, dq_max = r.dq_max, "handing over");
+                tracing::info!(
+                    k,
+                    first,
+                    successor = r.pid,
+                    shadowed = r.shadowed,
+                    matched = r.matched,
+                    dq_max = r.dq_max,
+                    "handing over"
+                );
             }
         }
         if let Some(r) = release.filter(|r| k >= r.k) {
@@ -317,7 +343,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 }
                 Successor::Stop => break,
                 Successor::Gone => {
-                    tracing::warn!(k, successor = r.successor_pid, "the successor did not take over: resuming");
+                    tracing::warn!(
+                        k,
+                        successor = r.successor_pid,
+                        "the successor did not take over: resuming"
+                    );
                     handover::send(
                         &handover_pub,
                         &handover::message(HANDOVER_ABORT, r.generation, k),

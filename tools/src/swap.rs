@@ -142,8 +142,14 @@ mod tests {
         });
         let t = table(&a);
         let lines: Vec<_> = t.lines().collect();
-        assert_eq!(lines[0], "instance x: sim 1.50 s (cycle 150) | swaps 2 | restarts 1");
-        assert!(lines[2].starts_with("motion") && lines[2].contains("    3.2 s"), "{t}");
+        assert_eq!(
+            lines[0],
+            "instance x: sim 1.50 s (cycle 150) | swaps 2 | restarts 1"
+        );
+        assert!(
+            lines[2].starts_with("motion") && lines[2].contains("    3.2 s"),
+            "{t}"
+        );
         assert!(lines[2].trim_end().ends_with("149"), "{t}");
         assert!(lines[3].trim_end().ends_with('-'), "{t}");
         assert_eq!(lines.len(), 4);

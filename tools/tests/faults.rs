@@ -49,8 +49,8 @@ fn wait(inst: &str, what: &str, ok: impl Fn(&Value) -> bool) -> Value {
 
 /// The default launch file with `restart = "on-failure"` for the layers.
 pub fn restarting_launch_file(dir: &std::path::Path) -> std::path::PathBuf {
-    let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../launch.toml"))
-        .unwrap();
+    let text =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../launch.toml")).unwrap();
     let mut out = String::new();
     for line in text.lines() {
         if line.starts_with("scenario = ") {
@@ -58,7 +58,13 @@ pub fn restarting_launch_file(dir: &std::path::Path) -> std::path::PathBuf {
         }
         out += line;
         out += "\n";
-        if ["[process.estimator]", "[process.balance]", "[process.motion]"].contains(&line) {
+        if [
+            "[process.estimator]",
+            "[process.balance]",
+            "[process.motion]",
+        ]
+        .contains(&line)
+        {
             out += "restart = \"on-failure\"\nmax_restarts = 3\n";
         }
     }
@@ -90,7 +96,9 @@ fn each_layer_killed_in_turn_is_restarted_and_the_run_goes_on() {
     let mut killed = Vec::new();
     let mut k = 200;
     for layer in ["motion", "estimator", "balance"] {
-        let s = wait(&inst, "the run goes on", |s| s["sim"]["k"].as_u64() >= Some(k));
+        let s = wait(&inst, "the run goes on", |s| {
+            s["sim"]["k"].as_u64() >= Some(k)
+        });
         let (pid, _) = current(&s, layer);
         nix::sys::signal::kill(
             nix::unistd::Pid::from_raw(pid as i32),
@@ -121,7 +129,10 @@ fn each_layer_killed_in_turn_is_restarted_and_the_run_goes_on() {
     // A restarted motion layer takes over from the last MotionState: the
     // robot keeps walking through its restart.
     let restarts = r["restarts"].as_array().unwrap();
-    let names: Vec<_> = restarts.iter().map(|x| x["process"].as_str().unwrap()).collect();
+    let names: Vec<_> = restarts
+        .iter()
+        .map(|x| x["process"].as_str().unwrap())
+        .collect();
     assert_eq!(names, ["motion", "estimator", "balance"], "{r}");
     for (x, pid) in restarts.iter().zip(&killed) {
         assert_eq!(x["cause"], "killed by signal 9 (SIGKILL)");
@@ -130,7 +141,9 @@ fn each_layer_killed_in_turn_is_restarted_and_the_run_goes_on() {
         assert!(x["at"].as_f64().unwrap() >= 2.0, "{x}");
     }
     assert!(
-        r["fall_time"].as_f64().is_none_or(|t| t > restarts[0]["at"].as_f64().unwrap() + 2.0),
+        r["fall_time"]
+            .as_f64()
+            .is_none_or(|t| t > restarts[0]["at"].as_f64().unwrap() + 2.0),
         "fell right after the motion restart: {r}"
     );
     // The log kept recording through the restarts, and marks each gap with

@@ -641,7 +641,7 @@ fn the_repository_launch_file_runs_the_whole_pipeline_with_a_log() {
 }
 
 #[test]
-fn children_of_a_killed_launcher_are_terminated() {
+fn children_of_a_killed_launcher_are_terminated_and_the_next_launch_starts_clean() {
     use std::io::{BufRead, BufReader};
     let d = dir("orphans");
     let f = d.join("launch.toml");
@@ -650,10 +650,11 @@ fn children_of_a_killed_launcher_are_terminated() {
         "[process.p]\nprogram = [\"sh\", \"-c\", \"echo pid $$; exec sleep 30\"]\n",
     )
     .unwrap();
+    let inst = instance("orphans");
     let mut child = Command::new(EXE)
         .arg("launch")
         .arg(&f)
-        .args(["--instance", &instance("orphans")])
+        .args(["--instance", &inst])
         .stdin(Stdio::null())
         .stdout(Stdio::piped())
         .stderr(Stdio::null())
@@ -664,6 +665,23 @@ fn children_of_a_killed_launcher_are_terminated() {
         .find_map(|l| l.ok()?.strip_prefix("[p] pid ")?.trim().parse().ok())
         .expect("the child's pid");
     assert!(alive(pid));
+    // Kill it once it supervises (it answers `capstep status`), not while it
+    // is still creating its bus node: a node killed half-created cannot be
+    // cleaned up by iceoryx2.
+    let t0 = Instant::now();
+    while !Command::new(EXE)
+        .args(["status", "--instance", &inst])
+        .output()
+        .unwrap()
+        .status
+        .success()
+    {
+        assert!(
+            t0.elapsed() < Duration::from_secs(10),
+            "the launcher never answered"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
     child.kill().unwrap(); // SIGKILL: the launcher cannot stop anything itself.
     child.wait().unwrap();
     let t0 = Instant::now();
@@ -671,5 +689,26 @@ fn children_of_a_killed_launcher_are_terminated() {
         std::thread::sleep(Duration::from_millis(20));
     }
     assert!(!alive(pid), "child {pid} outlived its launcher");
+    // The killed launcher left its bus nodes and control socket behind; the
+    // next launch of the same instance removes them and runs normally.
+    std::fs::write(
+        &f,
+        "duration = 0.3\n[process.p]\nprogram = [\"sleep\", \"5\"]\n",
+    )
+    .unwrap();
+    let out = Command::new(EXE)
+        .arg("launch")
+        .arg(&f)
+        .args(["--instance", &inst])
+        .stdin(Stdio::null())
+        .output()
+        .unwrap();
+    let err = text(&out.stderr);
+    assert_eq!(out.status.code(), Some(0), "{err}");
+    assert!(
+        !err.contains("in use") && !err.contains("control socket"),
+        "{err}"
+    );
+    assert_eq!(leftovers(&inst), Vec::<String>::new());
     let _ = std::fs::remove_dir_all(&d);
 }

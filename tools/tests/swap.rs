@@ -42,7 +42,10 @@ pub fn wait_cycle(inst: &str, k: u64) -> Value {
                 return s;
             }
         }
-        assert!(t0.elapsed() < Duration::from_secs(60), "cycle {k} not reached");
+        assert!(
+            t0.elapsed() < Duration::from_secs(60),
+            "cycle {k} not reached"
+        );
         std::thread::sleep(Duration::from_millis(50));
     }
 }
@@ -117,16 +120,29 @@ fn three_swaps_while_walking_with_pushes_and_three_refused() {
     // Refused: the old process keeps running each time.
     let refused: [(&[&str], &str); 3] = [
         (&["--", "/no/such/capstep"], "not found"),
-        (&["--", "sh", "-c", "exit 3"], "exited (exit status 3) before taking over"),
-        (&["--timeout", "1", "--", "sleep", "30"], "did not take over within 1.0 s"),
+        (
+            &["--", "sh", "-c", "exit 3"],
+            "exited (exit status 3) before taking over",
+        ),
+        (
+            &["--timeout", "1", "--", "sleep", "30"],
+            "did not take over within 1.0 s",
+        ),
     ];
     for (args, why) in refused {
         let o = swap(&inst, args);
         assert_eq!(o.status.code(), Some(2), "{args:?}: {}", text(&o.stdout));
-        assert!(text(&o.stderr).contains(why), "{args:?}: {}", text(&o.stderr));
+        assert!(
+            text(&o.stderr).contains(why),
+            "{args:?}: {}",
+            text(&o.stderr)
+        );
         let s = status(&inst).unwrap();
         assert_eq!(motion_pid(&s), pid, "{args:?}");
-        assert!(s["sim"]["k"].as_u64() < Some(1900), "the run ended too soon: {s}");
+        assert!(
+            s["sim"]["k"].as_u64() < Some(1900),
+            "the run ended too soon: {s}"
+        );
     }
     let out = launcher.wait_with_output().unwrap();
     let err = text(&out.stderr);
@@ -149,7 +165,9 @@ fn three_swaps_while_walking_with_pushes_and_three_refused() {
     let procs = r["processes"].as_array().unwrap();
     let out_ = procs.iter().filter(|p| p["retired"] == "swapped out");
     assert_eq!(out_.clone().count(), 3, "{r}");
-    assert!(out_.clone().all(|p| p["code"] == 0 && p["stopped_by_launcher"] == false));
+    assert!(out_
+        .clone()
+        .all(|p| p["code"] == 0 && p["stopped_by_launcher"] == false));
     if let Some(c) = continuity(&log) {
         assert_eq!(c["duplicates"], serde_json::json!([]), "{c}");
         assert_eq!(c["gaps"], serde_json::json!([]), "{c}");
@@ -159,7 +177,10 @@ fn three_swaps_while_walking_with_pushes_and_three_refused() {
         assert!(normal > 0.0);
         for s in at {
             assert_eq!(s["to"].as_u64(), s["from"].as_u64().map(|g| g + 1), "{s}");
-            assert!(s["dq"].as_f64().unwrap() <= normal, "{s} vs normal {normal}");
+            assert!(
+                s["dq"].as_f64().unwrap() <= normal,
+                "{s} vs normal {normal}"
+            );
         }
         let kinds: Vec<_> = c["events"]
             .as_array()

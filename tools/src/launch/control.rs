@@ -75,8 +75,7 @@ impl Server {
             }
             let _ = std::fs::remove_file(&path);
         }
-        let listener =
-            UnixListener::bind(&path).map_err(|e| format!("{}: {e}", path.display()))?;
+        let listener = UnixListener::bind(&path).map_err(|e| format!("{}: {e}", path.display()))?;
         let (tx, rx) = mpsc::channel();
         let stop = Arc::new(AtomicBool::new(false));
         let stop2 = stop.clone();
@@ -192,11 +191,15 @@ mod tests {
             .recv_timeout(Duration::from_secs(5))
             .unwrap();
         assert_eq!(got.request, Request::Status);
-        got.reply.send(serde_json::json!({"ok": true, "n": 3})).unwrap();
+        got.reply
+            .send(serde_json::json!({"ok": true, "n": 3}))
+            .unwrap();
         assert_eq!(t.join().unwrap().unwrap()["n"], 3);
         drop(server);
         assert!(!socket_path(&inst).exists());
-        assert!(ask(&inst, &Request::Status).unwrap_err().contains("no launcher"));
+        assert!(ask(&inst, &Request::Status)
+            .unwrap_err()
+            .contains("no launcher"));
         // A file left by a killed launcher: nobody accepts, it is replaced.
         let stale = UnixListener::bind(socket_path(&inst)).unwrap();
         drop(stale);

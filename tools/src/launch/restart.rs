@@ -127,6 +127,9 @@ mod tests {
         );
         assert_eq!(on_failure.decide(&exited(0), 0), Decision::LetGo);
         let always = policy(Restart::Always, 0, 0);
-        assert_eq!(always.decide(&exited(0), 1000), Decision::Restart(Duration::ZERO));
+        assert_eq!(
+            always.decide(&exited(0), 1000),
+            Decision::Restart(Duration::ZERO)
+        );
     }
 }

@@ -15,8 +15,8 @@ use super::output::Console;
 use super::plan::{plan, Planned, RunSettings, SIMULATOR};
 use super::report::{LaunchInfo, LaunchReport, LogInfo, SimReport};
 use super::status::StatusLine;
-use super::supervisor::Supervisor;
 use super::supervise::{describe_exit, spawn, stop_all, Running, STOP_GRACE};
+use super::supervisor::Supervisor;
 use super::{LaunchArgs, READY_TIMEOUT};
 
 /// Exit status when SIGINT/SIGTERM ended the run early (128 + SIGINT).
@@ -141,7 +141,14 @@ pub fn run(cfg: LaunchConfig, args: LaunchArgs) -> anyhow::Result<ExitCode> {
     }
     let mut children: Vec<Running> = Vec::new();
     let mut sup = Supervisor::new(&cfg, &planned, &instance, console.clone());
-    let end = start_and_watch(&planned, &settings, &console, &stop, &mut children, &mut sup);
+    let end = start_and_watch(
+        &planned,
+        &settings,
+        &console,
+        &stop,
+        &mut children,
+        &mut sup,
+    );
     sup.finish();
     stop_all(&mut children, STOP_GRACE, &console);
     sup.close_bus();
@@ -272,9 +279,6 @@ fn start_and_watch(
                     r.child.id(),
                     p.display()
                 ));
-                for w in super::rt::apply(&p.rt, r.child.id()) {
-                    console.note(&format!("{}: {w}", p.name));
-                }
                 children.push(r);
             }
             Err(e) => {

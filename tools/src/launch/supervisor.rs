@@ -51,7 +51,12 @@ pub struct Supervisor {
 }
 
 impl Supervisor {
-    pub fn new(cfg: &LaunchConfig, planned: &[Planned], instance: &str, console: Arc<Console>) -> Self {
+    pub fn new(
+        cfg: &LaunchConfig,
+        planned: &[Planned],
+        instance: &str,
+        console: Arc<Console>,
+    ) -> Self {
         let policies = cfg
             .processes
             .iter()
@@ -69,7 +74,9 @@ impl Supervisor {
         let control = match Server::start(instance) {
             Ok(s) => Some(s),
             Err(e) => {
-                console.note(&format!("no control socket (capstep swap/status will not reach this run): {e}"));
+                console.note(&format!(
+                    "no control socket (capstep swap/status will not reach this run): {e}"
+                ));
                 None
             }
         };
@@ -92,7 +99,9 @@ impl Supervisor {
     pub fn open_bus(&mut self) {
         match Monitor::open(&self.instance) {
             Ok(m) => self.monitor = Some(m),
-            Err(e) => self.console.note(&format!("supervisor: no bus monitor: {e}")),
+            Err(e) => self
+                .console
+                .note(&format!("supervisor: no bus monitor: {e}")),
         }
     }
 
@@ -130,7 +139,8 @@ impl Supervisor {
             job.observe(&msgs);
         }
         for i in 0..children.len() {
-            if children[i].retired.is_some() || children[i].name == SIMULATOR || !children[i].poll() {
+            if children[i].retired.is_some() || children[i].name == SIMULATOR || !children[i].poll()
+            {
                 continue;
             }
             if let Some(why) = self.exited(children, i) {
@@ -196,7 +206,16 @@ impl Supervisor {
             backoff: Duration::ZERO,
         });
         let at_text = at.map_or_else(String::new, |t| format!(" at sim time {t:.3} s"));
-        match policy.decide(&st, count) {
+        let decision = match policy.decide(&st, count) {
+            // A new logger would start the log file over.
+            Decision::Restart(_) if name == super::node_flags::LOGGER => {
+                self.console
+                    .note("the logger is not restarted: it would overwrite the log");
+                Decision::LetGo
+            }
+            d => d,
+        };
+        match decision {
             Decision::Restart(backoff) => {
                 self.console.note(&format!(
                     "{name} (pid {pid}) died{at_text}: {how}; restarting in {} ms (restart {})",
@@ -221,19 +240,24 @@ impl Supervisor {
                 None
             }
             Decision::LetGo => {
-                self.console.note(&format!("{name} (pid {pid}) exited{at_text} ({how}); not restarted"));
+                self.console.note(&format!(
+                    "{name} (pid {pid}) exited{at_text} ({how}); not restarted"
+                ));
                 children[i].retired = Some("exited".into());
                 None
             }
-            Decision::Fail(why) => Some(format!("{name} exited unexpectedly ({how}){at_text}; {why}")),
+            Decision::Fail(why) => Some(format!(
+                "{name} exited unexpectedly ({how}){at_text}; {why}"
+            )),
         }
     }
 
     fn due_restarts(&mut self, children: &mut Vec<Running>) -> Option<String> {
         let now = Instant::now();
         let due: Vec<Pending> = {
-            let (due, wait): (Vec<_>, Vec<_>) =
-                std::mem::take(&mut self.pending).into_iter().partition(|p| p.due <= now);
+            let (due, wait): (Vec<_>, Vec<_>) = std::mem::take(&mut self.pending)
+                .into_iter()
+                .partition(|p| p.due <= now);
             self.pending = wait;
             due
         };
@@ -259,7 +283,13 @@ impl Supervisor {
                         "restarted {} (pid {}, was {})",
                         p.name, p.record.new_pid, p.record.old_pid
                     ));
-                    self.event(EVENT_RESTARTED, &p.name, p.record.new_pid, p.record.old_pid, None);
+                    self.event(
+                        EVENT_RESTARTED,
+                        &p.name,
+                        p.record.new_pid,
+                        p.record.old_pid,
+                        None,
+                    );
                     children.push(r);
                     self.restarts.push(p.record);
                 }
@@ -280,7 +310,13 @@ impl Supervisor {
                 argv,
                 params_json,
                 timeout_s,
-            } => match self.start_swap(children, process, argv.as_deref(), params_json.as_deref(), *timeout_s) {
+            } => match self.start_swap(
+                children,
+                process,
+                argv.as_deref(),
+                params_json.as_deref(),
+                *timeout_s,
+            ) {
                 Ok(()) => {
                     // Answered when it ends.
                     if let Some(job) = self.job.as_mut() {
@@ -303,13 +339,17 @@ impl Supervisor {
         timeout_s: f64,
     ) -> Result<(), String> {
         if process != "motion" {
-            return Err(format!("only the motion process can be swapped, not '{process}'"));
+            return Err(format!(
+                "only the motion process can be swapped, not '{process}'"
+            ));
         }
         if self.job.is_some() {
             return Err("a swap is already in progress".into());
         }
         if !(timeout_s.is_finite() && timeout_s > 0.0 && timeout_s <= 240.0) {
-            return Err(format!("--timeout: expected 0 < s <= 240, found {timeout_s}"));
+            return Err(format!(
+                "--timeout: expected 0 < s <= 240, found {timeout_s}"
+            ));
         }
         let old = children
             .iter_mut()
@@ -326,8 +366,12 @@ impl Supervisor {
             .position(|p| p.name == process)
             .ok_or_else(|| format!("'{process}' is not in the launch file"))?;
         let plan = replacement(&self.planned[index], argv, params_json)?;
-        let new = spawn(&plan, index, &self.console, None)
-            .map_err(|e| format!("the new process failed to start: {} ({e})", plan.program.display()))?;
+        let new = spawn(&plan, index, &self.console, None).map_err(|e| {
+            format!(
+                "the new process failed to start: {} ({e})",
+                plan.program.display()
+            )
+        })?;
         let new_pid = new.child.id();
         self.console.note(&format!(
             "swap: started {process} (pid {new_pid}) to take over from pid {old_pid}: {}",
@@ -362,10 +406,14 @@ impl Supervisor {
             self.fail_swap(why);
             return;
         }
-        if job.active_since.is_some_and(|t| t.elapsed() > OLD_EXIT_WAIT) {
+        if job
+            .active_since
+            .is_some_and(|t| t.elapsed() > OLD_EXIT_WAIT)
+        {
             let old = job.old_pid;
             if let Some(c) = children.iter_mut().find(|c| c.child.id() == old) {
-                self.console.note("swap: the old process did not exit after the handover: stopping it");
+                self.console
+                    .note("swap: the old process did not exit after the handover: stopping it");
                 c.retired = Some("swapped out".into());
                 c.stopped = true;
                 let _ = killpg(c.pid(), Signal::SIGTERM);
@@ -394,10 +442,21 @@ impl Supervisor {
 
     fn fail_swap(&mut self, why: String) {
         let Some(job) = self.job.take() else { return };
-        self.console.note(&format!("swap failed: {why}; pid {} keeps running", job.old_pid));
+        self.console.note(&format!(
+            "swap failed: {why}; pid {} keeps running",
+            job.old_pid
+        ));
         let rec = job.record(Some(why.clone()), None);
-        self.event(EVENT_SWAP_FAILED, &job.process, rec.new_pid, rec.old_pid, None);
-        let _ = job.reply.send(json!({"ok": false, "error": why, "swap": rec}));
+        self.event(
+            EVENT_SWAP_FAILED,
+            &job.process,
+            rec.new_pid,
+            rec.old_pid,
+            None,
+        );
+        let _ = job
+            .reply
+            .send(json!({"ok": false, "error": why, "swap": rec}));
         self.swaps.push(rec);
     }
 
@@ -412,9 +471,15 @@ impl Supervisor {
                 (None, true) => "running".to_owned(),
                 (Some(r), true) => format!("stopping ({r})"),
                 (Some(r), false) => r.clone(),
-                (None, false) => format!("exited ({})", c.exit.as_ref().map(describe_exit).unwrap_or_default()),
+                (None, false) => format!(
+                    "exited ({})",
+                    c.exit.as_ref().map(describe_exit).unwrap_or_default()
+                ),
             };
-            let last = self.monitor.as_ref().and_then(|m| m.last_cycle.get(c.name.as_str()).copied());
+            let last = self
+                .monitor
+                .as_ref()
+                .and_then(|m| m.last_cycle.get(c.name.as_str()).copied());
             rows.push(json!({
                 "name": c.name,
                 "pid": c.child.id(),

@@ -107,7 +107,8 @@ impl SwapJob {
                 "the new process did not take over within {:.1} s ({})",
                 self.timeout.as_secs_f64(),
                 match (self.ready, self.accepted) {
-                    (None, _) => "it never reported ready: no MotionState, or it could not keep in step",
+                    (None, _) =>
+                        "it never reported ready: no MotionState, or it could not keep in step",
                     (Some(_), None) => "ready, but the running process did not accept",
                     (Some(_), Some(_)) => "accepted, but it did not publish",
                 }
@@ -160,7 +161,9 @@ fn resolve(program: &str) -> Result<PathBuf, String> {
     } else {
         super::plan::resolve_program(program, &dir)
     };
-    found.ok_or_else(|| format!("program '{program}' not found (not an executable file, nor on PATH)"))
+    found.ok_or_else(|| {
+        format!("program '{program}' not found (not an executable file, nor on PATH)")
+    })
 }
 
 #[cfg(test)]
@@ -205,8 +208,12 @@ mod tests {
         assert_eq!(p.args.len(), n + 1);
         let p = replacement(&base(), Some(&["sh".into()]), None).unwrap();
         assert!(p.program.ends_with("sh") && p.args.len() == n + 1);
-        let p = replacement(&base(), Some(&["sh".into(), "-c".into(), "exit 3".into()]), None)
-            .unwrap();
+        let p = replacement(
+            &base(),
+            Some(&["sh".into(), "-c".into(), "exit 3".into()]),
+            None,
+        )
+        .unwrap();
         assert_eq!(p.args, ["-c", "exit 3"]);
         let e = replacement(&base(), Some(&["/no/such/capstep".into()]), None).unwrap_err();
         assert!(e.contains("not found"), "{e}");
