@@ -16,6 +16,11 @@ pub struct BalanceLayer {
     /// Sim time of the last observed support exchange, s.
     last_exchange: Option<f64>,
     last_steps: Option<u32>,
+    /// Inputs with a NaN or ±∞ seen: states whose plan was held, and
+    /// commands not latched.
+    nonfinite: u64,
+    /// The last plan made from a finite state.
+    last_plan: Option<StepPlan>,
 }
 
 impl BalanceLayer {
@@ -25,13 +30,41 @@ impl BalanceLayer {
             v: [0.0; 3],
             last_exchange: None,
             last_steps: None,
+            nonfinite: 0,
+            last_plan: None,
         }
     }
 
-    /// One cycle: `command` is `Command[k]` when it arrived (V is latched).
+    /// States and commands with a NaN or ±∞ seen so far (each one held the
+    /// last valid plan, or kept the last V).
+    pub fn nonfinite_inputs(&self) -> u64 {
+        self.nonfinite
+    }
+
+    /// One cycle: `command` is `Command[k]` when it arrived (V is latched;
+    /// a non-finite V is not, the last one stays). A state with a NaN or ±∞
+    /// holds the last valid plan (`valid = false`) without running the
+    /// controller; see [`BalanceLayer::nonfinite_inputs`].
     pub fn step(&mut self, state: &State, command: Option<&Command>) -> StepPlan {
         if let Some(c) = command {
-            self.v = c.v;
+            if c.v.iter().all(|x| x.is_finite()) {
+                self.v = c.v;
+            } else {
+                self.nonfinite += 1;
+            }
+        }
+        if !state_is_finite(state) {
+            self.nonfinite += 1;
+            // Before any plan: an invalid default one (motion ignores it).
+            let held = self.last_plan.unwrap_or(StepPlan {
+                lambda: state.lambda,
+                ..StepPlan::default()
+            });
+            return StepPlan {
+                header: state.header,
+                valid: false,
+                ..held
+            };
         }
         let t = state.header.t;
         if state.support_exchange || self.last_steps.is_some_and(|n| n != state.steps) {
@@ -47,8 +80,15 @@ impl BalanceLayer {
         let mut out = self.balance.step(input);
         // A held (invalid) state gives a held plan.
         out.valid &= state.valid;
-        step_plan(state, &out)
+        let plan = step_plan(state, &out);
+        self.last_plan = Some(plan);
+        plan
     }
+}
+
+/// Every float of the state the layer reads is finite.
+fn state_is_finite(s: &State) -> bool {
+    s.header.t.is_finite() && s.c.iter().all(|x| x.is_finite())
 }
 
 /// The bus message of a plan.
@@ -122,6 +162,59 @@ mod tests {
         layer.step(&state(1.02, 4, true), None);
         let plan = layer.step(&state(1.03, 4, false), None);
         assert!(plan.t_step >= p.t_min - 0.01 - 1e-9, "T {}", plan.t_step);
+    }
+
+    #[test]
+    fn non_finite_states_hold_the_last_plan_and_are_counted() {
+        let mut layer = BalanceLayer::new(Balance::new(Params::default()).unwrap());
+        // Before any plan: an invalid default plan, no panic.
+        let mut bad = state(0.99, 3, false);
+        bad.c[0] = f64::NAN;
+        let first = layer.step(&bad, None);
+        assert!(!first.valid);
+        assert_eq!(first.header, bad.header);
+        assert_eq!(first.lambda, -1);
+        let cmd = Command {
+            v: [0.1, 0.0, 0.0],
+            ..Command::default()
+        };
+        let good = layer.step(&state(1.0, 3, false), Some(&cmd));
+        assert!(good.valid);
+        let specials = [
+            f64::NAN,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::from_bits(0x7ff8_0000_0000_0001),
+        ];
+        for (i, x) in specials.into_iter().enumerate() {
+            let mut s = state(1.01 + 0.01 * i as f64, 3, false);
+            s.c[i] = x;
+            let held = layer.step(&s, Some(&cmd));
+            assert!(!held.valid);
+            assert_eq!(held.header, s.header);
+            // The last valid plan, bit for bit.
+            assert_eq!(
+                StepPlan {
+                    header: good.header,
+                    valid: true,
+                    ..held
+                },
+                good
+            );
+        }
+        assert_eq!(layer.nonfinite_inputs(), 5);
+        // A non-finite command is not latched: V stays (0.1, 0, 0).
+        let nan_cmd = Command {
+            v: [f64::NAN, f64::INFINITY, 0.0],
+            ..Command::default()
+        };
+        let next = layer.step(&state(1.1, 3, false), Some(&nan_cmd));
+        assert!(next.valid);
+        assert_eq!(next.v, good.v);
+        assert_eq!(layer.nonfinite_inputs(), 6);
+        // Finite again: planning resumes, every number finite.
+        let after = layer.step(&state(1.11, 3, false), None);
+        assert!(after.valid && after.t_step.is_finite() && after.f.iter().all(|x| x.is_finite()));
     }
 
     #[test]

@@ -40,7 +40,16 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             continue;
         };
         let cmd = command.take_cycle(s.header.k).ok().flatten();
+        let before = layer.nonfinite_inputs();
         plan.publish(&layer.step(&s, cmd.as_ref()))?;
+        let n = layer.nonfinite_inputs();
+        if n > before && n.is_power_of_two() {
+            tracing::warn!(
+                k = s.header.k,
+                nonfinite = n,
+                "NaN or infinite input: holding the last plan (or V)"
+            );
+        }
     }
     Ok(())
 }

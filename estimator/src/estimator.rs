@@ -23,7 +23,9 @@ use crate::{Params, SupportTracker, VelocityFit};
 ///   into the new S, so ċ stays continuous (the feet are assumed still on the
 ///   ground then).
 /// - Non-finite joint angles or attitude, or a time that does not advance:
-///   the last valid state is held with `valid = false`.
+///   the last valid state is held with `valid = false` and counted
+///   ([`Estimator::rejected_inputs`]). Non-finite sole forces count as
+///   unloaded; joint rates, gyro and accelerometer are not used.
 #[derive(Debug, Clone)]
 pub struct Estimator {
     robot: Robot,
@@ -33,6 +35,9 @@ pub struct Estimator {
     last: Option<State>,
     last_t: Option<f64>,
     steps: u32,
+    /// Samples rejected (non-finite or non-unit attitude, non-finite joint
+    /// angles, time not advancing): each held the last valid state.
+    rejected: u64,
 }
 
 /// Unit quaternion from (w, x, y, z), if finite and of roughly unit norm.
@@ -73,11 +78,17 @@ impl Estimator {
             last: None,
             last_t: None,
             steps: 0,
+            rejected: 0,
         })
     }
 
     pub fn params(&self) -> &Params {
         &self.params
+    }
+
+    /// Sensor samples rejected so far; each one held the last valid state.
+    pub fn rejected_inputs(&self) -> u64 {
+        self.rejected
     }
 
     /// Support sign λ currently assumed.
@@ -135,7 +146,8 @@ impl Estimator {
     }
 
     /// The last valid state with this cycle's header and `valid = false`.
-    fn hold(&self, header: Header) -> State {
+    fn hold(&mut self, header: Header) -> State {
+        self.rejected += 1;
         let mut st = self.last.unwrap_or(State {
             lambda: self.tracker.lambda(),
             steps: self.steps,

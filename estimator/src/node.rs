@@ -33,21 +33,19 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let ws = bus.waitset()?;
     let waiter = ws.waiter(&[&sensors])?;
     tracing::info!(instance = %args.instance, "estimator ready");
-    let mut held = 0u64;
     while !bus.should_stop() {
         let Some(s) = waiter.recv(&sensors, Duration::from_secs(1))? else {
             continue;
         };
+        let before = estimator.rejected_inputs();
         let out = estimator.step(&s);
-        if !out.valid {
-            held += 1;
-            if held.is_power_of_two() {
-                tracing::warn!(
-                    k = s.header.k,
-                    held,
-                    "invalid sensors: holding the last state"
-                );
-            }
+        let held = estimator.rejected_inputs();
+        if held > before && held.is_power_of_two() {
+            tracing::warn!(
+                k = s.header.k,
+                held,
+                "invalid sensors (NaN, ±∞, bad attitude or time): holding the last state"
+            );
         }
         state.publish(&out)?;
     }

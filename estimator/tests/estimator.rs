@@ -329,3 +329,57 @@ fn params_reject_unknown_keys_and_bad_values() {
         .expect_err("lift")
         .contains("lift_height"));
 }
+
+#[test]
+fn every_non_finite_reading_is_held_or_ignored_and_counted() {
+    let r = Robot::builtin();
+    let specials = [
+        f64::NAN,
+        -f64::NAN,
+        f64::from_bits(0x7ff8_0000_0000_0001),
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+    ];
+    let sc = standing(&r);
+    for x in specials {
+        let mut est = estimator(&r);
+        let mut last = est.step(&sensors(&r, 0, &sc));
+        for k in 1..4u64 {
+            last = est.step(&sensors(&r, k, &sc));
+        }
+        assert!(last.valid);
+        // Joint angles or attitude: the last state, bit for bit, invalid.
+        let mut k = 4;
+        for corrupt in [
+            (|s: &mut Sensors, x| s.q.right.hip_pitch = x) as fn(&mut Sensors, f64),
+            |s, x| s.imu_orientation[2] = x,
+            |s, x| s.q = capstep_interfaces::Legs::from_array([x; 12]),
+        ] {
+            let mut s = sensors(&r, k, &sc);
+            corrupt(&mut s, x);
+            let st = est.step(&s);
+            assert!(!st.valid, "{x}");
+            assert_eq!(st.header, s.header);
+            assert_eq!(
+                State {
+                    header: last.header,
+                    valid: true,
+                    ..st
+                },
+                last
+            );
+            k += 1;
+        }
+        assert_eq!(est.rejected_inputs(), 3);
+        // Readings the estimator does not need: a valid, finite state.
+        let mut s = sensors(&r, k, &sc);
+        s.qd = capstep_interfaces::Legs::from_array([x; 12]);
+        s.gyro = [x; 3];
+        s.accel = [x; 3];
+        s.foot_force = [x; 2];
+        let st = est.step(&s);
+        assert!(st.valid, "{x}");
+        assert!(st.c.iter().chain(&st.swing_foot).all(|v| v.is_finite()));
+        assert_eq!(est.rejected_inputs(), 3);
+    }
+}

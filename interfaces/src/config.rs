@@ -230,6 +230,66 @@ impl<'a, 'i> Table<'a, 'i> {
         }))
     }
 
+    /// Any float, NaN and ±∞ included (TOML `nan`, `-nan`, `inf`, `-inf`),
+    /// or a string `"NaN:0x<16 hex digits>"` naming a NaN by its bits.
+    pub fn any_f64(&mut self, key: &str) -> Result<Option<At<f64>>, ConfigError> {
+        let Some((v, kspan)) = self.get(key) else {
+            return Ok(None);
+        };
+        let line = self.doc.line(kspan.start);
+        let value = match v.get_ref() {
+            DeValue::Float(f) if f.as_str() == "-nan" => Some(-f64::NAN),
+            DeValue::String(s) => s
+                .strip_prefix("NaN:0x")
+                .filter(|h| h.len() == 16)
+                .and_then(|h| u64::from_str_radix(h, 16).ok())
+                .map(f64::from_bits)
+                .filter(|x| x.is_nan()),
+            other => number(other),
+        };
+        value.map(|value| At { value, line }).map(Some).ok_or_else(|| {
+            self.doc.error(
+                &kspan,
+                key,
+                format!(
+                    "expected a float (nan, inf, -inf, a number) or \"NaN:0x<16 hex digits>\" naming a NaN, found {}",
+                    match v.get_ref() {
+                        DeValue::String(s) => format!("\"{}\"", s.as_ref()),
+                        other => kind(other).to_owned(),
+                    }
+                ),
+            )
+        })
+    }
+
+    /// An array of strings.
+    pub fn str_array(&mut self, key: &str) -> Result<Option<At<Vec<&'a str>>>, ConfigError> {
+        let Some((v, kspan)) = self.get(key) else {
+            return Ok(None);
+        };
+        let bad = |found: &str| {
+            self.doc.error(
+                &kspan,
+                key,
+                format!("expected an array of strings, found {found}"),
+            )
+        };
+        let DeValue::Array(items) = v.get_ref() else {
+            return Err(bad(kind(v.get_ref())));
+        };
+        let mut out = Vec::with_capacity(items.len());
+        for item in items.iter() {
+            match item.get_ref() {
+                DeValue::String(s) => out.push(s.as_ref()),
+                other => return Err(bad(&format!("an array holding {}", kind(other)))),
+            }
+        }
+        Ok(Some(At {
+            value: out,
+            line: self.doc.line(kspan.start),
+        }))
+    }
+
     /// A string.
     pub fn str(&mut self, key: &str) -> Result<Option<At<&'a str>>, ConfigError> {
         let Some((v, kspan)) = self.get(key) else {

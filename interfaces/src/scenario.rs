@@ -14,6 +14,12 @@
 //! impulse = [0.0, 1.0, 0.0]             # N·s, world frame W
 //! # phase = 0.3                         # optional, in [0, 1): see below
 //! # support = "left"                    # optional with phase: "left" | "right"
+//!
+//! [[sensor_fault]]                      # sensor readings replaced for a few cycles
+//! at = 2.0                              # s, in [0, duration]
+//! cycles = 5                            # >= 1
+//! value = nan                           # any float (nan, inf, -inf, -0.0) or "NaN:0x<16 hex>"
+//! fields = ["q", "imu"]                 # optional, default all: q qd imu gyro accel foot_force
 //! ```
 //!
 //! A push with `phase` is timed by the gait instead of the clock: at the first
@@ -23,12 +29,20 @@
 //! T̄ is the mean of the last two measured step durations (touch-down to
 //! touch-down, ground truth). See `capstep_simulator::schedule`.
 //!
-//! Before the first velocity segment V = 0. Segments and pushes must be listed
-//! in the order of their times.
+//! `[[sensor_fault]]` tables replace sensor readings by NaN, ±∞ or another
+//! value for a few cycles (see [`SensorFault`] for the keys).
+//!
+//! Before the first velocity segment V = 0. Segments, pushes and sensor
+//! faults must each be listed in the order of their times. Every number is
+//! finite unless said otherwise, and every time is ≥ 0; an unknown key, a
+//! wrong type or a bad value is an error naming file, line and key.
 
 use std::path::Path;
 
 use crate::config::{ConfigError, Table, TomlDoc};
+
+mod faults;
+pub use faults::{FaultFields, SensorFault};
 
 /// A velocity command V that holds from `at` until the next segment.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -68,6 +82,8 @@ pub struct Scenario {
     pub duration: f64,
     pub velocity: Vec<VelocitySegment>,
     pub pushes: Vec<ScheduledPush>,
+    /// Sensor readings replaced for a few cycles ([`SensorFault`]).
+    pub sensor_faults: Vec<SensorFault>,
 }
 
 impl Scenario {
@@ -78,6 +94,7 @@ impl Scenario {
             duration,
             velocity: Vec::new(),
             pushes: Vec::new(),
+            sensor_faults: Vec::new(),
         }
     }
 
@@ -139,11 +156,13 @@ impl Scenario {
                 .value;
             let phase = phase_trigger(&mut t)?;
             t.finish()?;
-            pushes.push(ScheduledPush {
-                at,
-                impulse,
-                phase,
-            });
+            pushes.push(ScheduledPush { at, impulse, phase });
+        }
+        let mut sensor_faults = Vec::new();
+        for mut t in root.tables("sensor_fault")? {
+            let previous = sensor_faults.last().map(|f: &SensorFault| f.at);
+            sensor_faults.push(faults::parse(&mut t, duration, previous)?);
+            t.finish()?;
         }
         root.finish()?;
         Ok(Self {
@@ -151,6 +170,7 @@ impl Scenario {
             duration,
             velocity,
             pushes,
+            sensor_faults,
         })
     }
 
@@ -165,7 +185,7 @@ impl Scenario {
     }
 }
 
-/// Reads the required `at` of a segment or push: within [0, duration] and not
+/// Reads the required `at` of a segment, push or fault: within [0, duration] and not
 /// before the previous entry.
 fn time(t: &mut Table<'_, '_>, duration: f64, previous: Option<f64>) -> Result<f64, ConfigError> {
     let at = t
@@ -229,7 +249,10 @@ fn phase_trigger(t: &mut Table<'_, '_>) -> Result<Option<PhaseTrigger>, ConfigEr
             line: p.line,
             ..t.error(
                 "phase",
-                format!("expected a fraction of the step in [0, 1), found {}", p.value),
+                format!(
+                    "expected a fraction of the step in [0, 1), found {}",
+                    p.value
+                ),
             )
         }),
         Some(p) => Ok(Some(PhaseTrigger {

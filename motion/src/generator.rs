@@ -180,8 +180,10 @@ impl MotionCore {
         self.lambda
     }
 
-    /// One control cycle.
+    /// One control cycle. Every NaN or ±∞ of `input` is removed first
+    /// ([`crate::guard::screen`]).
     pub fn step(&mut self, input: &MotionInput) -> MotionOutput {
+        let input = &crate::guard::screen(input).0;
         let dt = self.dt;
         let c_const = self.balance.params().c;
         let closed_loop = !self.params.open_loop;

@@ -3,6 +3,7 @@
 //! shell ([`node`]).
 
 pub mod generator;
+pub mod guard;
 pub mod handover;
 pub mod legs;
 pub mod node;

@@ -162,6 +162,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     });
     let mut v = [0.0; 3];
     let mut late_plans = 0u64;
+    let mut nonfinite = 0u64;
     let mut last_k = catch_up_from;
     tracing::info!(instance = %instance.as_str(), open_loop = params.open_loop, generation, "motion ready");
     while !bus.should_stop() {
@@ -236,13 +237,24 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         }
         last_k = Some(k);
         let late = !params.open_loop && step_plan.is_none();
-        let out = core.step(&MotionInput {
+        let input = MotionInput {
             header: s.header,
             plan: step_plan,
             measured,
             v,
             foot_force: s.foot_force,
-        });
+        };
+        if crate::guard::screen(&input).1.any() {
+            nonfinite += 1;
+            if nonfinite.is_power_of_two() {
+                tracing::warn!(
+                    k,
+                    nonfinite,
+                    "NaN or infinite input removed (held, inner loop)"
+                );
+            }
+        }
+        let out = core.step(&input);
         if late {
             late_plans += 1;
             if late_plans.is_power_of_two() {

@@ -403,7 +403,14 @@ fn cycles(
         // sensors (or by what follows from them) finds its cycle's command.
         ports.command.publish(&command)?;
         ports.push.publish(&push_msg)?;
-        ports.sensors.publish(&obs.sensors)?;
+        // Scenario sensor faults corrupt what is published, not the physics.
+        let mut sensors = obs.sensors;
+        for f in schedule.scenario().sensor_faults.iter() {
+            if f.active(k, period) {
+                f.apply(&mut sensors);
+            }
+        }
+        ports.sensors.publish(&sensors)?;
         ports.truth.publish(&obs.truth)?;
         tally.eval.observe(&obs.truth, &command, &push_msg);
         // Touch-downs time the phase-triggered pushes.

@@ -16,6 +16,12 @@ use capstep_interfaces::{exit, Command, CommandRequest, Message, Push, PushReque
 /// How long to wait for the simulator to show the request applied.
 pub const CONFIRM_TIMEOUT: Duration = Duration::from_secs(3);
 
+/// Largest push `capstep push` sends, |J| in N·s: a velocity change of
+/// 3.7 m/s of the 13.5 kg robot, far beyond any recoverable push (the
+/// paper's are 3 and 6 N·s). A larger one is rejected (exit 2): it is a typo
+/// or a unit mistake, and clamping it would still knock the robot over.
+pub const MAX_PUSH_IMPULSE: f64 = 50.0;
+
 /// `capstep cmd` options.
 #[derive(Debug, Clone, clap::Args)]
 #[command(after_help = "\
@@ -38,7 +44,9 @@ pub struct CmdArgs {
 
 /// `capstep push` options.
 #[derive(Debug, Clone, clap::Args)]
-#[command(after_help = "Non-finite values are rejected (exit 2).")]
+#[command(
+    after_help = "Non-finite values, and impulses larger than 50 N·s (MAX_PUSH_IMPULSE), are rejected (exit 2)."
+)]
 pub struct PushArgs {
     /// Impulse on the trunk, N·s, in the world frame W (x forward, y left, z up).
     #[arg(long, value_name = "X,Y,Z", allow_hyphen_values = true)]
@@ -68,6 +76,20 @@ pub fn parse_triple(what: &str, s: &str) -> Result<[f64; 3], String> {
         *o = x;
     }
     Ok(out)
+}
+
+/// Checks the size of a push impulse (N·s, W): |J| ≤ [`MAX_PUSH_IMPULSE`].
+pub fn check_impulse(j: [f64; 3]) -> Result<[f64; 3], String> {
+    let n = (j[0] * j[0] + j[1] * j[1] + j[2] * j[2]).sqrt();
+    if n > MAX_PUSH_IMPULSE {
+        let m = capstep_model::robot::Robot::builtin().total_mass();
+        return Err(format!(
+            "--impulse: |J| = {n:.1} N·s is beyond the largest push, {MAX_PUSH_IMPULSE} N·s \
+             (a velocity change of {:.1} m/s of the {m:.1} kg robot); rejected",
+            MAX_PUSH_IMPULSE / m
+        ));
+    }
+    Ok(j)
 }
 
 /// Clamps each component of V to ±limit; returns the clamped V and one
@@ -151,7 +173,9 @@ pub fn cmd(args: CmdArgs) -> anyhow::Result<ExitCode> {
 
 /// Runs `capstep push`.
 pub fn push(args: PushArgs) -> anyhow::Result<ExitCode> {
-    let impulse = parse_triple("--impulse", &args.impulse).map_err(anyhow::Error::msg)?;
+    let impulse = parse_triple("--impulse", &args.impulse)
+        .and_then(check_impulse)
+        .map_err(anyhow::Error::msg)?;
     let inst = instance(&args.instance)?;
     let req = PushRequest {
         seq: seq(),
@@ -258,6 +282,15 @@ mod tests {
         assert!(parse_triple("--v", "1,x,3")
             .unwrap_err()
             .contains("not a number"));
+    }
+
+    #[test]
+    fn impulses_beyond_the_largest_push_are_rejected() {
+        assert_eq!(check_impulse([0.0, 6.0, 0.0]), Ok([0.0, 6.0, 0.0]));
+        assert_eq!(check_impulse([30.0, -40.0, 0.0]), Ok([30.0, -40.0, 0.0]));
+        let e = check_impulse([30.0, -40.0, 0.1]).unwrap_err();
+        assert!(e.contains("50 N·s") && e.contains("rejected"), "{e}");
+        assert!(check_impulse([1e300, 1e300, 0.0]).is_err());
     }
 
     #[test]

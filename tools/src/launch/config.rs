@@ -152,7 +152,21 @@ impl LaunchConfig {
             }
             other => other.map(|a| a.value.to_owned()),
         };
-        let log = root.str("log")?.map(|a| dir.join(a.value));
+        let log = match root.str("log")? {
+            Some(At { value, line }) => {
+                let p = dir.join(value);
+                if let Some(bad) = missing_parent(&p) {
+                    return Err(err(
+                        &doc,
+                        line,
+                        "log",
+                        format!("no such directory: {} (for {})", bad.display(), p.display()),
+                    ));
+                }
+                Some(p)
+            }
+            None => None,
+        };
         let duration = root.positive_f64("duration")?.map(|a| a.value);
         let scenario = match root.str("scenario")? {
             Some(At { value, line }) => {
@@ -165,6 +179,9 @@ impl LaunchConfig {
                         format!("no such file: {}", p.display()),
                     ));
                 }
+                // Checked now, so that a bad scenario starts nothing; the
+                // error names the scenario's own file, line and key.
+                capstep_interfaces::scenario::Scenario::load(&p)?;
                 Some(p)
             }
             None => None,
@@ -204,6 +221,12 @@ impl LaunchConfig {
     pub fn enabled(&self) -> impl Iterator<Item = &ProcessSpec> {
         self.processes.iter().filter(|p| p.enabled)
     }
+}
+
+/// The parent directory of a file to be written, when it does not exist.
+pub fn missing_parent(file: &Path) -> Option<PathBuf> {
+    let parent = file.parent().filter(|p| !p.as_os_str().is_empty())?;
+    (!parent.is_dir()).then(|| parent.to_owned())
 }
 
 fn err(doc: &Doc<'_>, line: usize, key: &str, message: String) -> ConfigError {

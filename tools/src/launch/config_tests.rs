@@ -341,3 +341,72 @@ fn the_built_in_launch_file_lists_every_layer_parameter() {
     }
     let _ = std::fs::remove_dir_all(&d);
 }
+
+#[test]
+fn bad_numbers_of_every_kind_name_their_key() {
+    for v in ["-1", "-0.5", "nan", "inf", "-inf", "0"] {
+        fails(&format!("\nduration = {v}\n"), 2, "duration");
+    }
+    for v in ["nan", "inf", "-inf"] {
+        fails(&format!("[process.motion.params]\nxi = {v}\n"), 2, "xi");
+        fails(
+            &format!("[process.balance.params]\n\nalpha = {v}\n"),
+            3,
+            "alpha",
+        );
+    }
+    fails("[process.a]\nbackoff_ms = -5\n", 2, "backoff_ms");
+    fails("[process.a]\nmax_restarts = nan\n", 2, "max_restarts");
+}
+
+#[test]
+fn a_log_in_a_missing_directory_is_named_before_anything_starts() {
+    let m = fails("\n\nlog = \"no/such/dir/run.mcap\"\n", 3, "log");
+    assert!(m.contains("no such directory"), "{m}");
+    let d = tmpdir("log");
+    let c = LaunchConfig::parse("l.toml", &d, "log = \"run.mcap\"\n").unwrap();
+    assert_eq!(c.log, Some(d.join("run.mcap")));
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn a_bad_scenario_named_by_the_launch_file_is_named_with_its_own_line_and_key() {
+    let d = tmpdir("badscn");
+    let cases = [
+        (
+            "duration = 5\n[[push]]\nat = -1.0\nimpulse = [0, 1, 0]\n",
+            3,
+            "at",
+        ),
+        (
+            "duration = 5\n[[push]]\nat = 1.0\nimpulse = [0, nan, 0]\n",
+            4,
+            "impulse",
+        ),
+        ("duration = -2\n", 1, "duration"),
+        ("duration = nan\n", 1, "duration"),
+        (
+            "duration = 5\n\n[[velocity]]\nat = 1\nv = [0.1, 0]\n",
+            5,
+            "v",
+        ),
+        ("duration = 5\nbogus = 1\n", 2, "bogus"),
+        (
+            "duration = 5\n[[sensor_fault]]\nat = 1\ncycles = -3\nvalue = nan\n",
+            4,
+            "cycles",
+        ),
+    ];
+    for (text, line, key) in cases {
+        let f = d.join("s.toml");
+        std::fs::write(&f, text).unwrap();
+        let e = LaunchConfig::parse("l.toml", &d, "control_hz = 100\nscenario = \"s.toml\"\n")
+            .unwrap_err();
+        assert_eq!(
+            (e.file.as_str(), e.line, e.key.as_str()),
+            (f.display().to_string().as_str(), line, key),
+            "{text}: {e}"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&d);
+}

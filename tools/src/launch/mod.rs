@@ -142,6 +142,14 @@ pub fn main(args: LaunchArgs) -> anyhow::Result<ExitCode> {
                 format!("no such file: {}", s.display()),
             ));
         }
+        // A bad scenario starts nothing: file:line:key of the scenario.
+        capstep_interfaces::scenario::Scenario::load(s)?;
+    }
+    if let Some(bad) = args.log.as_deref().and_then(config::missing_parent) {
+        return Err(bad_flag(
+            "log",
+            format!("no such directory: {}", bad.display()),
+        ));
     }
     if let Some(i) = &args.instance {
         if !config::valid_name(i) {
