@@ -8,7 +8,7 @@ mod common;
 
 use std::process::Command;
 
-use common::{dir, run_pipeline};
+use common::{dir, run_pipeline, EXE};
 use serde_json::Value;
 
 const CYCLE_TOPICS: [&str; 8] = [
@@ -51,6 +51,20 @@ fn python_with_mcap() -> Option<&'static str> {
     Some("python3")
 }
 
+/// The Python reader's summary of `log` (it validates every message against
+/// its schema), or `None` without python3.
+fn python_read(log: &std::path::Path) -> Option<Value> {
+    let py = python_with_mcap()?;
+    let script = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/read_log.py");
+    let out = Command::new(py).arg(script).arg(log).output().unwrap();
+    assert!(
+        out.status.success(),
+        "python reader failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    Some(serde_json::from_slice(&out.stdout).unwrap())
+}
+
 #[test]
 fn a_lockstep_run_logs_every_cycle_and_python_mcap_decodes_it() {
     let d = dir("python");
@@ -65,15 +79,13 @@ fn a_lockstep_run_logs_every_cycle_and_python_mcap_decodes_it() {
     }
     assert_eq!(counts["topics"]["/cmd_request"], 0);
 
-    let Some(py) = python_with_mcap() else { return };
-    let script = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/read_log.py");
-    let out = Command::new(py).arg(script).arg(&log).output().unwrap();
-    assert!(
-        out.status.success(),
-        "python reader failed: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let r: Value = serde_json::from_slice(&out.stdout).unwrap();
+    let Some(r) = python_read(&log) else { return };
+    // A clean run has no NaN or ±∞ (negative zeros are listed too).
+    for (topic, list) in r["specials"].as_object().unwrap() {
+        for e in list.as_array().unwrap() {
+            assert_eq!(e[2], "8000000000000000", "{topic}: {e}");
+        }
+    }
     for t in CYCLE_TOPICS.iter().chain(&["/tf", "/markers"]) {
         assert_eq!(r["counts"][t], 201, "{t}: {r}");
         assert_eq!(r["statistics"]["channels"][t], 201, "{t}");
@@ -149,4 +161,157 @@ fn plot_draws_fig5_from_a_real_log_and_rejects_junk() {
         .unwrap();
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("not an MCAP file"));
+}
+
+/// The (cycle, field, bits) that `scenarios/sensor-faults.toml` puts into
+/// Sensors: NaN, a NaN with a payload, ±∞ and -0.0 (see its comments).
+fn injected() -> Vec<(u64, String, String)> {
+    let legs = |name: &str| -> Vec<String> {
+        ["left", "right"]
+            .iter()
+            .flat_map(|side| {
+                capstep_interfaces::LegJoints::NAMES
+                    .iter()
+                    .map(move |j| format!("{name}.{side}.{j}"))
+            })
+            .collect()
+    };
+    let arr =
+        |name: &str, n: usize| -> Vec<String> { (0..n).map(|i| format!("{name}[{i}]")).collect() };
+    let mut all = Vec::new();
+    let mut add = |ks: std::ops::Range<u64>, fields: Vec<String>, bits: &str| {
+        for k in ks {
+            for f in &fields {
+                all.push((k, f.clone(), bits.to_owned()));
+            }
+        }
+    };
+    add(100..103, legs("q"), "7ff8000000000000");
+    add(
+        130..132,
+        [arr("imu_orientation", 4), arr("gyro", 3)].concat(),
+        "fff8000000000001",
+    );
+    let every = [
+        legs("q"),
+        legs("qd"),
+        arr("imu_orientation", 4),
+        arr("gyro", 3),
+        arr("accel", 3),
+        arr("foot_force", 2),
+    ]
+    .concat();
+    add(160..162, every, "7ff0000000000000");
+    add(
+        190..192,
+        [arr("accel", 3), arr("foot_force", 2)].concat(),
+        "fff0000000000000",
+    );
+    add(220..221, legs("qd"), "8000000000000000");
+    all.sort();
+    all
+}
+
+/// Part of issue 5 and issue 6 ("bad input") at once, on the real processes:
+/// sensor faults publish NaN, a NaN payload, ±∞ and -0.0 in Sensors; the
+/// layers hold their last valid output and the robot keeps walking; the
+/// logger records every value bit-exactly (the independent Python reader
+/// validates every message against its schema and finds exactly the bits
+/// that were injected, and nowhere else); `replay --verify` re-runs every
+/// layer on that log bit for bit.
+#[test]
+fn sensor_faults_are_logged_bit_exactly_held_by_the_layers_and_verified_by_replay() {
+    let d = dir("faults");
+    let log = d.join("faults.mcap");
+    let r = d.join("r.json");
+    let repo = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let inst = format!("logtest-faults-{}", std::process::id());
+    let out = Command::new(EXE)
+        .arg("launch")
+        .arg(repo.join("launch.toml"))
+        .arg("--scenario")
+        .arg(repo.join("scenarios/sensor-faults.toml"))
+        .args(["--lockstep", "--instance", &inst, "--log"])
+        .arg(&log)
+        .arg("--report")
+        .arg(&r)
+        .stdin(std::process::Stdio::null())
+        .output()
+        .unwrap();
+    let se = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "the robot fell or a process failed:\n{se}"
+    );
+    let rep: Value = serde_json::from_str(&std::fs::read_to_string(&r).unwrap()).unwrap();
+    assert_eq!(rep["fell"], false, "{rep}");
+    assert_eq!(rep["outcome"], "completed", "{rep}");
+    assert_eq!(rep["log"]["dropped"], 0, "{rep}");
+    // Every layer kept running until the launcher stopped it.
+    for p in rep["processes"].as_array().unwrap() {
+        if p["name"] != "simulator" {
+            assert_eq!(
+                (p["stopped_by_launcher"].as_bool(), p["code"].as_i64()),
+                (Some(true), Some(0)),
+                "{p}"
+            );
+        }
+    }
+    // Each layer said it held (rate-limited warnings on stderr).
+    assert!(se.contains("holding the last state"), "{se}");
+    assert!(se.contains("NaN or infinite input"), "{se}");
+
+    for layer in ["estimator", "balance", "motion"] {
+        let v = Command::new(EXE)
+            .args(["replay", log.to_str().unwrap(), "--verify", layer])
+            .output()
+            .unwrap();
+        assert_eq!(
+            v.status.code(),
+            Some(0),
+            "verify {layer}: {}{}",
+            String::from_utf8_lossy(&v.stdout),
+            String::from_utf8_lossy(&v.stderr)
+        );
+    }
+
+    let Some(py) = python_read(&log) else { return };
+    let sensors: Vec<(u64, String, String)> = py["specials"]["/sensors"]
+        .as_array()
+        .unwrap_or_else(|| panic!("no specials in /sensors: {}", py["specials"]))
+        .iter()
+        .map(|e| {
+            (
+                e[0].as_u64().unwrap(),
+                e[1].as_str().unwrap().to_owned(),
+                e[2].as_str().unwrap().to_owned(),
+            )
+        })
+        .collect();
+    let want = injected();
+    let mut got: Vec<_> = sensors
+        .into_iter()
+        .filter(|(k, _, bits)| bits != "8000000000000000" || *k == 220)
+        .collect();
+    got.sort();
+    assert_eq!(got, want);
+    // No layer ever published a NaN or ±∞: the specials of every other
+    // capstep topic are at most negative zeros.
+    for (topic, list) in py["specials"].as_object().unwrap() {
+        if topic == "/sensors" {
+            continue;
+        }
+        for e in list.as_array().unwrap() {
+            assert_eq!(e[2], "8000000000000000", "{topic}: {e}");
+        }
+    }
+    // The logger counted the messages with non-finite values: 9 cycles of
+    // Sensors; /tf left out the links of the 5 cycles with bad joint angles.
+    let counts = &py["metadata"]["capstep.counts"];
+    let topic = |t: &str| -> Value { serde_json::from_str(counts[t].as_str().unwrap()).unwrap() };
+    assert_eq!(topic("/sensors")["nonfinite"], 9, "{counts}");
+    assert_eq!(topic("/tf")["nonfinite"], 5, "{counts}");
+    assert_eq!(topic("/state")["nonfinite"], 0, "{counts}");
+    let _ = std::fs::remove_dir_all(&d);
 }

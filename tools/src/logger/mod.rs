@@ -18,6 +18,7 @@
 //! starts the simulator, so cycle 0 is logged too. On SIGINT/SIGTERM the
 //! logger drains what its subscribers still hold, then finalizes the file.
 
+pub mod exact;
 pub mod foxglove;
 pub mod meta;
 pub mod schema;
@@ -95,6 +96,9 @@ struct Viewer {
     robot: Robot,
     gravity: f64,
     pending: BTreeMap<u64, Partial>,
+    /// Newest cycle whose Sensors were drained: Sensors[k] older than it that
+    /// never came are lost (one queue, in cycle order), not late.
+    newest_sensors: Option<u64>,
 }
 
 impl Viewer {
@@ -116,7 +120,11 @@ impl Viewer {
                 }
             }
             let later = newest_truth.is_some_and(|n| n > *k + 1);
-            if p.plan.is_some() || later || flush_all {
+            // Sensors[k] may still be on its way (the logger drained the
+            // sensors before the simulator published them, then the truth
+            // and the plan after): /tf waits for it.
+            let tf_settled = p.tf_done || flush_all || self.newest_sensors.is_some_and(|n| n > *k);
+            if tf_settled && (p.plan.is_some() || later || flush_all) {
                 let v = foxglove::scene_update(
                     &truth,
                     p.plan.as_ref(),
@@ -180,6 +188,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         robot: Robot::builtin(),
         gravity: args.gravity,
         pending: BTreeMap::new(),
+        newest_sensors: None,
     };
     println!("ready");
     tracing::info!(instance = %instance.as_str(), log = %args.log.display(), "logger ready");
@@ -193,6 +202,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         // Cycle order; each subscriber drained completely.
         while let Some(m) = sensors.try_recv()? {
             log.cycle(&m)?;
+            viewer.newest_sensors = viewer.newest_sensors.max(Some(m.header.k));
             viewer.pending.entry(m.header.k).or_default().sensors = Some(m);
         }
         while let Some(m) = command.try_recv()? {
@@ -259,8 +269,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let stats = log.stats().clone();
     let counts = log.finish().context("finalize the log")?;
     for (topic, s) in &stats {
-        if s.dropped > 0 || s.nonfinite > 0 {
-            tracing::warn!(topic = %topic, dropped = s.dropped, nonfinite = s.nonfinite, "log is incomplete");
+        if s.dropped > 0 {
+            tracing::warn!(topic = %topic, dropped = s.dropped, "log is incomplete");
+        }
+        if s.nonfinite > 0 {
+            tracing::warn!(topic = %topic, messages = s.nonfinite, "messages with NaN or ±∞ (logged exactly)");
         }
     }
     tracing::info!(

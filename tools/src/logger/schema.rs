@@ -5,18 +5,29 @@
 //! # Encoding: `jsonschema` + `json`
 //! Foxglove, the Python `mcap` reader and `jq` decode it with no custom code,
 //! the messages are the very serde form that `capstep echo` prints, and every
-//! finite `f64` round-trips bit-exactly: serde_json writes the shortest decimal
-//! that parses back to the same bits (ryu, `-0.0` included) and parses with its
-//! `float_roundtrip` feature on. JSON has no NaN or ±∞: serde_json writes them
-//! as `null`. The pipeline never publishes them (layers hold their last valid
-//! output and the simulator rejects non-finite targets), and the logger counts
-//! every message that had one (`nonfinite` in the summary), which replay then
-//! rejects with a clear error. A few µs per message is far below a cycle's
-//! budget; protobuf would be exact for NaN too, but needs a descriptor set per
-//! type and an encoder beside serde.
+//! `f64` round-trips bit-exactly ([`super::exact`]): a finite one is the
+//! shortest decimal that parses back to the same bits (ryu, `-0.0` and
+//! subnormals included; serde_json parses with `float_roundtrip`); a
+//! property holding a NaN or ±∞ moves to the key `<name>!` in a string form
+//! with the tokens `NaN`, `Infinity`, `-Infinity` and `NaN:0x<bits>`. A few µs
+//! per message is far below a cycle's budget; protobuf would be exact too,
+//! but needs a descriptor set per type and an encoder and decoder beside
+//! serde.
+//!
+//! # What Foxglove's parser accepts
+//! Foxglove builds its datatypes from `properties` with one `type` string per
+//! field, arrays of scalars or of objects, and rejects the whole channel on
+//! anything else (a list of types, an array of arrays, an object without
+//! `properties`). So: a float field `x` has `x` (`number`) and `x!` (string
+//! form) as properties, neither required, and an `allOf` entry saying that
+//! exactly one is present; an array of arrays (`GroundTruth::foot_pos`) is
+//! described under `patternProperties`, which validators check and Foxglove
+//! does not read (the raw message still shows it).
 
 use capstep_interfaces::Message;
 use serde_json::{json, Map, Value};
+
+use super::exact;
 
 /// MCAP topic of a capstep bus topic: `/<topic>`, e.g. `/sensors`.
 pub fn mcap_topic(bus_topic: &str) -> String {
@@ -58,10 +69,58 @@ fn infer(v: &Value) -> Value {
             json!({"type": "array", "items": items, "minItems": a.len(), "maxItems": a.len()})
         }
         Value::Object(o) => {
-            let props: Map<String, Value> = o.iter().map(|(k, v)| (k.clone(), infer(v))).collect();
-            let required: Vec<&String> = o.keys().collect();
-            json!({"type": "object", "properties": props, "required": required})
+            let mut props = Map::new();
+            let mut patterns = Map::new();
+            let mut required = Vec::new();
+            let mut one_of = Vec::new();
+            for (k, x) in o {
+                if !holds_float(x) {
+                    props.insert(k.clone(), infer(x));
+                    required.push(Value::String(k.clone()));
+                    continue;
+                }
+                let exact = format!("{k}{}", exact::SUFFIX);
+                if x.get(0).is_some_and(Value::is_array) {
+                    patterns.insert(format!("^{k}$"), infer(x));
+                    patterns.insert(format!("^{exact}$"), string_form(x));
+                } else {
+                    props.insert(k.clone(), infer(x));
+                    props.insert(exact.clone(), string_form(x));
+                }
+                one_of.push(json!({"oneOf": [{"required": [k]}, {"required": [exact]}]}));
+            }
+            let mut m = Map::new();
+            m.insert("type".into(), "object".into());
+            m.insert("properties".into(), Value::Object(props));
+            m.insert("required".into(), Value::Array(required));
+            if !patterns.is_empty() {
+                m.insert("patternProperties".into(), Value::Object(patterns));
+            }
+            if !one_of.is_empty() {
+                m.insert("allOf".into(), Value::Array(one_of));
+            }
+            Value::Object(m)
         }
+    }
+}
+
+/// An `f64` or an array (of arrays) of them.
+fn holds_float(v: &Value) -> bool {
+    match v {
+        Value::Number(n) => n.is_f64(),
+        Value::Array(a) => a.first().is_some_and(holds_float),
+        _ => false,
+    }
+}
+
+/// Schema of the exact string form of a float or an array of floats.
+fn string_form(v: &Value) -> Value {
+    match v {
+        Value::Array(a) => {
+            let items = a.first().map(string_form).unwrap_or_else(|| json!({}));
+            json!({"type": "array", "items": items, "minItems": a.len(), "maxItems": a.len()})
+        }
+        _ => json!({"type": "string", "pattern": exact::PATTERN}),
     }
 }
 
@@ -129,7 +188,8 @@ pub fn scene_update() -> Value {
         "points": {"type": "array", "items": xyz()}, "color": color(),
         "colors": {"type": "array", "items": color()},
         "indices": {"type": "array", "items": {"type": "integer"}}}});
-    let any = json!({"type": "array", "items": {"type": "object"}});
+    // Foxglove's parser needs `properties` in every object schema.
+    let any = json!({"type": "array", "items": {"type": "object", "properties": {}}});
     json!({
         "title": SCENE_UPDATE,
         "description": "An update to the entities displayed in a 3D scene",
@@ -165,14 +225,90 @@ mod tests {
         assert_eq!(p["c"]["type"], "array");
         assert_eq!(p["c"]["minItems"], 4);
         assert_eq!(p["c"]["items"]["type"], "number");
+        assert_eq!(p["c!"]["items"]["type"], "string");
+        assert_eq!(p["c!"]["maxItems"], 4);
         assert_eq!(p["lambda"]["type"], "integer");
         assert_eq!(p["valid"]["type"], "boolean");
         assert_eq!(p["header"]["properties"]["k"]["type"], "integer");
         assert_eq!(p["header"]["properties"]["t"]["type"], "number");
+        assert_eq!(p["header"]["properties"]["t!"]["type"], "string");
+        // Integers and booleans are required; a float is one of its two forms.
+        let req = s["required"].as_array().unwrap();
+        assert!(req.contains(&json!("lambda")) && !req.contains(&json!("c")));
+        assert!(s["allOf"]
+            .as_array()
+            .unwrap()
+            .contains(&json!({"oneOf": [{"required": ["c"]}, {"required": ["c!"]}]})));
         let g = json_schema::<GroundTruth>();
-        let fp = &g["properties"]["foot_pos"];
+        let fp = &g["patternProperties"]["^foot_pos$"];
         assert_eq!(fp["maxItems"], 2);
         assert_eq!(fp["items"]["maxItems"], 3);
+        assert_eq!(
+            g["patternProperties"]["^foot_pos!$"]["items"]["items"]["type"],
+            "string"
+        );
+        assert!(g["properties"].get("foot_pos").is_none());
+    }
+
+    /// The rules of Foxglove's JSON-schema parser (`parseJsonSchema` in
+    /// `@foxglove/mcap-support`): an object has `properties`; each property
+    /// has one `type` string of boolean, string, number, integer, object or
+    /// array; an array's items are a scalar type or an object; a `oneOf` on a
+    /// property must list numeric constants.
+    fn foxglove_accepts(schema: &Value, path: &str) -> Result<(), String> {
+        if schema["type"] != "object" {
+            return Err(format!("{path}: type {} is not object", schema["type"]));
+        }
+        let props = schema["properties"]
+            .as_object()
+            .ok_or(format!("{path}: no properties"))?;
+        for (k, f) in props {
+            let p = format!("{path}.{k}");
+            if let Some(alts) = f.get("oneOf") {
+                let all_const = alts
+                    .as_array()
+                    .is_some_and(|a| a.iter().all(|x| x["const"].is_number()));
+                if !all_const {
+                    return Err(format!("{p}: oneOf without numeric constants"));
+                }
+                continue;
+            }
+            match f["type"].as_str() {
+                Some("boolean" | "number" | "integer") => {}
+                Some("string") if f.get("contentEncoding").is_none() => {}
+                Some("object") => foxglove_accepts(f, &p)?,
+                Some("array") => match f["items"]["type"].as_str() {
+                    Some("boolean" | "string" | "number" | "integer") => {}
+                    Some("object") => foxglove_accepts(&f["items"], &p)?,
+                    t => return Err(format!("{p}: array items of type {t:?}")),
+                },
+                _ => return Err(format!("{p}: unsupported type {}", f["type"])),
+            }
+        }
+        Ok(())
+    }
+
+    struct Check;
+    impl capstep_interfaces::bus::TopicVisitor for Check {
+        type Output = Result<(), String>;
+        fn visit<T: Message>(self) -> Self::Output {
+            foxglove_accepts(&json_schema::<T>(), &schema_name::<T>())
+        }
+    }
+
+    #[test]
+    fn foxglove_parses_every_schema() {
+        for topic in capstep_interfaces::TOPICS {
+            let r = capstep_interfaces::bus::visit_topic(topic, Check).unwrap();
+            assert_eq!(r, Ok(()), "{topic}");
+        }
+        assert_eq!(foxglove_accepts(&frame_transforms(), "tf"), Ok(()));
+        assert_eq!(foxglove_accepts(&scene_update(), "markers"), Ok(()));
+        // What it rejects, for the record.
+        let list = json!({"type": "object", "properties": {"x": {"type": ["number", "string"]}}});
+        assert!(foxglove_accepts(&list, "m").is_err());
+        let nested = json!({"type": "object", "properties": {"x": {"type": "array", "items": {"type": "array"}}}});
+        assert!(foxglove_accepts(&nested, "m").is_err());
     }
 
     #[test]

@@ -16,7 +16,7 @@ use capstep_interfaces::{Message, TOPICS};
 use serde::Serialize;
 
 use super::foxglove::{log_time_ns, MARKERS_TOPIC, TF_TOPIC};
-use super::schema;
+use super::{exact, schema};
 
 /// A chunk is closed (and its bytes handed to the OS) at least this often,
 /// so that a SIGKILL loses at most this much of the run.
@@ -36,7 +36,8 @@ pub struct TopicStats {
     pub dropped: u64,
     /// Messages whose k was not above the previous one's (a second publisher).
     pub repeated: u64,
-    /// Messages with a NaN or ±∞ (written as `null`, see [`super::schema`]).
+    /// Messages holding a NaN or ±∞ (logged exactly, see [`super::exact`]):
+    /// a layer published a non-finite value.
     pub nonfinite: u64,
 }
 
@@ -166,6 +167,7 @@ impl LogWriter {
         topic: &str,
         log_time: u64,
         k: Option<u64>,
+        nonfinite: bool,
     ) -> anyhow::Result<()> {
         let seq = self.seq.entry(channel).or_insert(0);
         *seq = seq.wrapping_add(1);
@@ -176,9 +178,6 @@ impl LogWriter {
             publish_time: log_time,
         };
         self.w.write_to_known_channel(&header, &self.buf)?;
-        // serde_json writes NaN and ±∞ as null; capstep messages have no
-        // other null.
-        let nonfinite = self.buf.windows(4).any(|w| w == b"null");
         if let Some(s) = self.stats.get_mut(topic) {
             s.see(k, nonfinite);
         }
@@ -189,26 +188,33 @@ impl LogWriter {
     pub fn cycle<T: Message + HasHeader>(&mut self, msg: &T) -> anyhow::Result<()> {
         let h = *msg.header();
         self.t = self.t.max(h.t);
-        self.buf.clear();
-        serde_json::to_writer(&mut self.buf, msg)?;
+        let nonfinite = exact::to_json(msg, &mut self.buf)?;
         let ch = self.channels[T::TOPIC];
         self.put(
             ch,
             &schema::mcap_topic(T::TOPIC),
             log_time_ns(h.t),
             Some(h.k),
+            nonfinite,
         )
     }
 
     /// Logs a request (no header) at the latest sim time seen.
     pub fn request<T: Message>(&mut self, msg: &T) -> anyhow::Result<()> {
-        self.buf.clear();
-        serde_json::to_writer(&mut self.buf, msg)?;
+        let nonfinite = exact::to_json(msg, &mut self.buf)?;
         let ch = self.channels[T::TOPIC];
-        self.put(ch, &schema::mcap_topic(T::TOPIC), log_time_ns(self.t), None)
+        self.put(
+            ch,
+            &schema::mcap_topic(T::TOPIC),
+            log_time_ns(self.t),
+            None,
+            nonfinite,
+        )
     }
 
     /// Logs a viewer message (`/tf` or `/markers`) of cycle `k` at sim time `t`.
+    /// A transform or marker with a NaN or ±∞ (a `null` in `msg`) is left out
+    /// of it: the viewer keeps showing its last pose.
     pub fn viewer(
         &mut self,
         topic: &str,
@@ -223,7 +229,14 @@ impl LogWriter {
         };
         self.buf.clear();
         serde_json::to_writer(&mut self.buf, msg)?;
-        self.put(ch, topic, log_time_ns(t), Some(k))
+        let nonfinite = self.buf.windows(4).any(|w| w == b"null");
+        if nonfinite {
+            let mut clean = msg.clone();
+            drop_nulls(&mut clean);
+            self.buf.clear();
+            serde_json::to_writer(&mut self.buf, &clean)?;
+        }
+        self.put(ch, topic, log_time_ns(t), Some(k), nonfinite)
     }
 
     /// Closes the current chunk if the last one was closed [`FLUSH_EVERY`] ago.
@@ -270,6 +283,28 @@ impl LogWriter {
     }
 }
 
+/// Removes from every array the elements that still hold a `null` after
+/// their own arrays were cleaned: the innermost transform or marker with a
+/// non-finite number.
+fn drop_nulls(v: &mut serde_json::Value) -> bool {
+    use serde_json::Value;
+    match v {
+        Value::Null => true,
+        Value::Array(a) => {
+            a.retain_mut(|x| !drop_nulls(x));
+            false
+        }
+        Value::Object(o) => {
+            let mut any = false;
+            for x in o.values_mut() {
+                any |= drop_nulls(x);
+            }
+            any
+        }
+        _ => false,
+    }
+}
+
 /// The totals printed at exit and written into the file.
 #[derive(Debug, Clone, Serialize)]
 pub struct Counts {
@@ -278,6 +313,7 @@ pub struct Counts {
     pub cycles: u64,
     pub messages: u64,
     pub dropped: u64,
+    /// Messages holding a NaN or ±∞, all topics (see [`TopicStats::nonfinite`]).
     pub nonfinite: u64,
     pub topics: BTreeMap<String, u64>,
 }
@@ -299,6 +335,19 @@ impl Counts {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn viewer_elements_with_a_non_finite_number_are_left_out() {
+        let mut v = serde_json::json!({"transforms": [
+            {"child_frame_id": "a", "translation": {"x": 1.0, "y": null}},
+            {"child_frame_id": "b", "translation": {"x": 2.0, "y": 0.0}}],
+            "entities": [{"id": "com", "spheres": [{"pose": {"x": null}}, {"pose": {"x": 3.0}}]}]});
+        drop_nulls(&mut v);
+        assert_eq!(v["transforms"].as_array().unwrap().len(), 1);
+        assert_eq!(v["transforms"][0]["child_frame_id"], "b");
+        assert_eq!(v["entities"][0]["spheres"].as_array().unwrap().len(), 1);
+        assert_eq!(v["entities"][0]["spheres"][0]["pose"]["x"], 3.0);
+    }
 
     #[test]
     fn stats_count_gaps_and_repeats() {

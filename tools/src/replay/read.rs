@@ -12,6 +12,7 @@ use mcap::parse_record;
 use mcap::records::Record;
 use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
 
+use crate::logger::exact;
 use crate::logger::schema::{mcap_topic, schema_name};
 
 /// One logged message, undecoded.
@@ -210,14 +211,9 @@ impl Log {
             .iter()
             .enumerate()
             .map(|(i, m)| {
-                serde_json::from_slice::<T>(&m.data).map_err(|e| {
-                    let hint = if m.data.windows(4).any(|w| w == b"null") {
-                        " (a NaN or infinite value, which JSON cannot hold, was logged as null)"
-                    } else {
-                        ""
-                    };
+                exact::from_json::<T>(&m.data).map_err(|e| {
                     anyhow::anyhow!(
-                        "{}: message {i} of {topic} (t = {:.3} s) does not decode as {want}: {e}{hint}",
+                        "{}: message {i} of {topic} (t = {:.3} s) does not decode as {want}: {e}",
                         self.path.display(),
                         m.log_time as f64 * 1e-9
                     )
