@@ -116,6 +116,10 @@ fn bare_run(
     SpeedRun::from_report(&read_json(&report)?)
 }
 
+/// A completed pipeline run: its speed, CPU use per process, and whether
+/// the robot fell.
+type PipelineRun = (SpeedRun, BTreeMap<String, f64>, bool);
+
 /// One run of the logged pipeline in lockstep; `None` when it did not
 /// complete (then the launcher's exit code).
 fn pipeline_run(
@@ -123,7 +127,7 @@ fn pipeline_run(
     duration: f64,
     instance: &str,
     i: usize,
-) -> anyhow::Result<Result<(SpeedRun, BTreeMap<String, f64>, bool), ExitCode>> {
+) -> anyhow::Result<Result<PipelineRun, ExitCode>> {
     let tmp = std::env::temp_dir();
     let report = tmp.join(format!("capstep-{instance}-speed-{i}.json"));
     let log = tmp.join(format!("capstep-{instance}-speed-{i}.mcap"));
