@@ -323,6 +323,7 @@ fn process(doc: &Doc<'_>, name: &str, t: &mut Tab<'_, '_>) -> Result<ProcessSpec
         Some((v, span)) => Some(validate_params(doc, name, v, &span)?),
         None => None,
     };
+    let rt = rt_spec(doc, t)?;
     Ok(ProcessSpec {
         name: name.to_owned(),
         line,
@@ -335,9 +336,6 @@ fn process(doc: &Doc<'_>, name: &str, t: &mut Tab<'_, '_>) -> Result<ProcessSpec
         max_restarts,
         backoff_ms,
         params,
-    })
-}
-    let rt = rt_spec(doc, t)?;
         rt,
     })
 }
@@ -389,3 +387,5 @@ fn rt_spec(doc: &Doc<'_>, t: &mut Tab<'_, '_>) -> Result<super::rt::RtSpec, Conf
         priority,
         cpus,
         mlock,
+    })
+}
