@@ -5,6 +5,7 @@
 
 use capstep_model::lip;
 
+use crate::cadence::{scaled_velocity, Cadence};
 use crate::lateral::{self, Mirrored};
 use crate::nominal::{nominal, Nominal};
 use crate::params::{Law, ParamError, Params};
@@ -85,8 +86,14 @@ pub struct Balance {
     last_end: Option<f64>,
     /// Duration of the previous step, s, once a support exchange was seen.
     prev_duration: Option<f64>,
-    /// The nominal of the last (λ, bounded V): it depends on nothing else.
-    nominal_cache: Option<(f64, [f64; 3], Nominal)>,
+    /// Durations of the last steps (see `cadence.rs`).
+    cadence: Cadence,
+    /// Elapsed time of the last input and its increment from the input
+    /// before (the cycle period), s.
+    last_elapsed: Option<f64>,
+    period: Option<f64>,
+    /// The nominals of the last two (λ, V): they depend on nothing else.
+    nominal_cache: [Option<(f64, [f64; 3], Nominal)>; 2],
 }
 
 impl Balance {
@@ -98,7 +105,10 @@ impl Balance {
             last: None,
             last_end: None,
             prev_duration: None,
-            nominal_cache: None,
+            cadence: Cadence::default(),
+            last_elapsed: None,
+            period: None,
+            nominal_cache: [None; 2],
         })
     }
 
@@ -113,18 +123,41 @@ impl Balance {
         if let Some(last) = &self.last {
             if last.lambda != input.lambda {
                 self.prev_duration = self.last_end;
+                // The step ended one period after its last input, less the
+                // time already elapsed in the new one.
+                if let (Some(e0), Some(dt), Some(e1)) =
+                    (self.last_elapsed, self.period, input.elapsed)
+                {
+                    self.cadence.record(e0 + dt - e1);
+                }
+            } else if let (Some(e0), Some(e1)) = (self.last_elapsed, input.elapsed) {
+                if e1 > e0 {
+                    self.period = Some(e1 - e0);
+                }
             }
         }
+        self.last_elapsed = input.elapsed;
         let cache = &mut self.nominal_cache;
-        let mut nominal_of = |p: &Params, l: f64, v: [f64; 3]| match cache {
-            Some((cl, cv, n)) if *cl == l && *cv == v => *n,
-            _ => {
-                let n = nominal(p, l, v);
-                *cache = Some((l, v, n));
-                n
+        let mut nominal_of = |p: &Params, l: f64, v: [f64; 3]| {
+            for (cl, cv, n) in cache.iter().flatten() {
+                if *cl == l && *cv == v {
+                    return *n;
+                }
             }
+            let n = nominal(p, l, v);
+            cache.swap(0, 1);
+            cache[0] = Some((l, v, n));
+            n
         };
-        match cycle_core(&self.params, &input, self.prev_duration, &mut nominal_of) {
+        let t_mean = match self.params.law {
+            Law::Capstep => self.cadence.mean(self.params.cadence_steps as usize),
+            Law::Paper => None,
+        };
+        let history = History {
+            prev_duration: self.prev_duration,
+            t_mean,
+        };
+        match cycle_core(&self.params, &input, history, &mut nominal_of) {
             Some(out) => {
                 self.last = Some(out);
                 self.last_end = input.elapsed.map(|e| e + out.t_used);
@@ -191,15 +224,29 @@ pub fn cycle_with(
     input: &BalanceInput,
     prev_duration: Option<f64>,
 ) -> Option<BalanceOutput> {
-    cycle_core(p, input, prev_duration, &mut nominal)
+    let history = History {
+        prev_duration,
+        t_mean: None,
+    };
+    cycle_core(p, input, history, &mut nominal)
+}
+
+/// What one cycle needs of the steps before it.
+#[derive(Debug, Clone, Copy)]
+struct History {
+    /// Duration of the previous step, s.
+    prev_duration: Option<f64>,
+    /// Mean duration of the last steps (cadence), s.
+    t_mean: Option<f64>,
 }
 
 fn cycle_core(
     p: &Params,
     input: &BalanceInput,
-    prev_duration: Option<f64>,
+    history: History,
     nominal_of: &mut dyn FnMut(&Params, f64, [f64; 3]) -> Nominal,
 ) -> Option<BalanceOutput> {
+    let prev_duration = history.prev_duration;
     let finite = input.c.iter().chain(&input.v).all(|x| x.is_finite());
     let elapsed_ok = input.elapsed.is_none_or(|e| e.is_finite() && e >= 0.0);
     if !finite || !elapsed_ok || !(input.lambda == 1 || input.lambda == -1) {
@@ -207,7 +254,10 @@ fn cycle_core(
     }
     let l = f64::from(input.lambda);
     let v = bound_velocity(p, input.v);
-    let n: Nominal = nominal_of(p, l, v);
+    let mut n: Nominal = nominal_of(p, l, v);
+    if let Some(t_mean) = history.t_mean {
+        n = nominal_of(p, l, scaled_velocity(v, t_mean, n.t_step));
+    }
     let s = n.s;
     let [cx, cxd, cy, cyd] = input.c;
 

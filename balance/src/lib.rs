@@ -23,8 +23,11 @@
 //!   point of the next step) instead of (24), and a step before the capture
 //!   step would leave the leg's reach;
 //! - turning ([`turn`]): the paper has no formula; the feet open towards the
-//!   turn by V_θ times the last two steps' duration.
+//!   turn by V_θ times the last two steps' duration;
+//! - cadence ([`cadence`], opt-in): the stride for V is computed for the
+//!   duration of the steps the robot actually takes.
 
+pub mod cadence;
 pub mod controller;
 pub mod eval;
 pub mod lateral;

@@ -78,6 +78,12 @@ pub struct Params {
     /// capstep: longest step time the lateral ZMP may plan for, s. Default
     /// 1.0 (two nominal steps).
     pub t_max: f64,
+    /// capstep: walk V at the robot's own cadence. The nominal stride for V
+    /// assumes the nominal step duration; when the steps actually taken are
+    /// shorter (a stiff robot steps early), the nominal is computed for
+    /// V · T̄ / T_step, T̄ the mean duration of the last `cadence_steps`
+    /// steps, so the mean speed stays V. 0 (default): off.
+    pub cadence_steps: u32,
     /// The control law. Default capstep.
     pub law: Law,
 }
@@ -102,6 +108,7 @@ impl Default for Params {
             zmp_y_inhibit: 0.01,
             cp_margin: 0.005,
             t_max: 1.0,
+            cadence_steps: 0,
             law: Law::Capstep,
         }
     }
@@ -160,6 +167,9 @@ impl Params {
             if !(lo.is_finite() && hi.is_finite() && lo <= hi) {
                 return err(key, "must be [min, max], finite, min <= max");
             }
+        }
+        if self.cadence_steps as usize > crate::cadence::MAX_STEPS {
+            return err("cadence_steps", "must be at most 8");
         }
         if !(self.zmp_y[0] <= 0.0 && self.zmp_y[1] >= 0.0) {
             return err("zmp_y", "must contain 0 (the foot centre)");

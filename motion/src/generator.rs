@@ -82,6 +82,9 @@ pub struct MotionCore {
     support_pose: [f64; 3],
     q_last: Option<Legs>,
     generation: u64,
+    /// Slow mean of the measured minus the motion CoM position (x, and y
+    /// mirrored by λ), m: the servo sag and foot tilt the blend leaves out.
+    bias: [f64; 2],
 }
 
 impl MotionCore {
@@ -106,6 +109,7 @@ impl MotionCore {
             support_pose: [0.0; 3],
             q_last: None,
             generation: 0,
+            bias: [0.0; 2],
         }
     }
 
@@ -136,6 +140,7 @@ impl MotionCore {
         core.steps = s.steps;
         core.support_pose = s.support_pose;
         core.q_last = Some(s.q);
+        core.bias = s.bias;
         core.generation = s.generation + 1;
         core
     }
@@ -163,6 +168,7 @@ impl MotionCore {
         self.steps = s.steps;
         self.support_pose = s.support_pose;
         self.q_last = Some(s.q);
+        self.bias = s.bias;
     }
 
     /// The generation of the process running this core (0 for the first,
@@ -240,8 +246,16 @@ impl MotionCore {
             );
             self.t_since += dt;
             self.t_rem = (self.t_rem - dt).max(0.0);
-            // Blend in the measured state, eq. (25).
-            if let Some(m) = measured {
+            // Blend in the measured state, eq. (25), less its steady offset.
+            if let Some(mut m) = measured {
+                let l = f64::from(self.lambda);
+                if self.params.bias_time > 0.0 {
+                    let beta = (dt / self.params.bias_time).min(1.0);
+                    self.bias[0] += beta * (m[0] - self.c[0] - self.bias[0]);
+                    self.bias[1] += beta * (l * (m[2] - self.c[2]) - self.bias[1]);
+                    m[0] -= self.bias[0];
+                    m[2] -= l * self.bias[1];
+                }
                 let xi = self.params.xi;
                 for (c, m) in self.c.iter_mut().zip(m) {
                     *c = (1.0 - xi) * *c + xi * m;
@@ -324,6 +338,7 @@ impl MotionCore {
             support_pose: self.support_pose,
             q: self.q_last.unwrap_or_default(),
             open_loop: self.params.open_loop,
+            bias: self.bias,
             generation: self.generation,
         }
     }

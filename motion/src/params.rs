@@ -29,6 +29,10 @@ pub struct MotionParams {
     /// Step time assumed until the balance layer's first plan for a new
     /// support leg arrives, s.
     pub fallback_step_time: f64,
+    /// Time constant of the steady offset between the measured and the
+    /// motion CoM position that the blend (25) leaves out, s (servo sag,
+    /// foot tilt); 0: blend the measurement as it is.
+    pub bias_time: f64,
 }
 
 impl Default for MotionParams {
@@ -43,6 +47,7 @@ impl Default for MotionParams {
             trunk_pitch: 0.0,
             fallback_step_time: 0.5,
             goal_from_measured: true,
+            bias_time: 0.0,
         }
     }
 }
@@ -63,6 +68,7 @@ impl MotionParams {
         let non_negative = [
             ("step_height", self.step_height),
             ("min_contact_phase", self.min_contact_phase),
+            ("bias_time", self.bias_time),
         ];
         for (key, v) in non_negative {
             if !(v.is_finite() && v >= 0.0) {

@@ -45,6 +45,12 @@ fn main() {
         alpha: envf("ALPHA", d0.alpha),
         delta: envf("DELTA", d0.delta),
         t_min: envf("TMIN", d0.t_min),
+        cadence_steps: envf("CAD", 0.0) as u32,
+        sigma: {
+            // σ of eqs. (12), (13): mean speed 2 s_x / 2τ = V_x^max.
+            let x = (envf("DELTA", d0.delta) / envf("ALPHA", d0.alpha)).acosh();
+            envf("SIGMA", d0.vx_max * x / x.sinh())
+        },
         zmp_y: [-envf("ZY", 0.035), envf("ZY", 0.035)],
         zmp_x: [-envf("ZXB", 0.05), envf("ZXF", 0.07)],
         ..d0
@@ -60,6 +66,7 @@ fn main() {
         step_height: envf("SH", 0.035),
         com_height: envf("H", 0.585),
         contact_force: envf("CF", 40.0),
+        bias_time: envf("BIAS", 0.0),
         ..MotionParams::default()
     };
     let env = |k: &str, d: f64| {
@@ -76,7 +83,14 @@ fn main() {
         ..SimConfig::default()
     };
     let mut sim = Sim::new(cfg, default_standing()).unwrap();
-    let mut est = Estimator::new(Robot::builtin(), EstParams::default()).unwrap();
+    let mut est = Estimator::new(
+        Robot::builtin(),
+        EstParams {
+            velocity_window: envf("VW", 5.0) as usize,
+            ..EstParams::default()
+        },
+    )
+    .unwrap();
     let mut bal = BalanceLayer::new(Balance::new(bp).unwrap());
     let mut mot = MotionCore::new(
         mp,
@@ -88,6 +102,7 @@ fn main() {
     let mut last_steps = 0;
     let mut prev_truth = obs.truth;
     let mut prev_true: Option<(i8, [f64; 2])> = None;
+    let mut truth_c = [0.0f64; 4];
     let mut rms = [0.0f64; 4];
     let mut nrms = 0.0;
     // PUSHES="t,x,y,z;t,x,y,z": impulses on the trunk, N·s in W.
@@ -173,6 +188,14 @@ fn main() {
                     nrms += 1.0;
                 }
             }
+            if let Some((_, prev)) = prev_true {
+                truth_c = [
+                    c_true[0],
+                    (c_true[0] - prev[0]) / sim.period(),
+                    c_true[1],
+                    (c_true[1] - prev[1]) / sim.period(),
+                ];
+            }
             prev_true = Some((state.lambda, c_true));
         }
         prev_truth = g;
@@ -219,8 +242,8 @@ fn main() {
             == 0
             || g.fallen
         {
-            println!("t={:.2} com=[{:.3} {:.3} {:.3}] trunk_quat=[{:.3} {:.3} {:.3}] ms.l={} st.l={} steps m={} e={} c_m=[{:.3} {:.3} {:.3} {:.3}] c_e=[{:.3} {:.3} {:.3} {:.3}] ff=[{:.0} {:.0}] T={:.3} z=[{:.3} {:.3}] pl={}",
-                g.header.t, g.com[0], g.com[1], g.com[2], g.trunk_quat[1], g.trunk_quat[2], g.trunk_quat[3], out.state.lambda, state.lambda, out.state.steps, state.steps, out.state.c[0], out.state.c[1], out.state.c[2], out.state.c[3], state.c[0], state.c[1], state.c[2], state.c[3], obs.sensors.foot_force[0], obs.sensors.foot_force[1], plan.t_step, plan.z[0], plan.z[1], plan.lambda);
+            println!("t={:.2} com=[{:.3} {:.3} {:.3}] trunk_quat=[{:.3} {:.3} {:.3}] ms.l={} st.l={} steps m={} e={} c_m=[{:.3} {:.3} {:.3} {:.3}] c_e=[{:.3} {:.3} {:.3} {:.3}] ff=[{:.0} {:.0}] T={:.3} z=[{:.3} {:.3}] pl={} c_t=[{:.3} {:.3} {:.3} {:.3}]",
+                g.header.t, g.com[0], g.com[1], g.com[2], g.trunk_quat[1], g.trunk_quat[2], g.trunk_quat[3], out.state.lambda, state.lambda, out.state.steps, state.steps, out.state.c[0], out.state.c[1], out.state.c[2], out.state.c[3], state.c[0], state.c[1], state.c[2], state.c[3], obs.sensors.foot_force[0], obs.sensors.foot_force[1], plan.t_step, plan.z[0], plan.z[1], plan.lambda, truth_c[0], truth_c[1], truth_c[2], truth_c[3]);
         }
         if g.fallen {
             println!("FELL at {:.2}", g.header.t);

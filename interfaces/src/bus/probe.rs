@@ -126,6 +126,7 @@ impl ProbeSamples {
                 support_pose: s.arr(),
                 q: s.legs(),
                 open_loop: true,
+                bias: s.arr(),
                 generation: u64::MAX - 1 - variant,
             },
             ground_truth: GroundTruth {

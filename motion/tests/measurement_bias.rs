@@ -1,0 +1,72 @@
+//! The blend (25) with a steady measurement offset (servo sag, foot tilt):
+//! the measured CoM is the motion pendulum's own state shifted by e. Without
+//! the bias estimate the blend drags the pendulum by ξ·e every cycle and the
+//! inner-loop balance law holds it there with the ZMP; with `bias_time` the
+//! offset is learnt and left out, and the pendulum walks as in open loop.
+
+use capstep_balance::controller::Balance;
+use capstep_balance::params::Params;
+use capstep_interfaces::messages::{Header, State};
+use capstep_model::robot::Robot;
+use capstep_motion::{MotionCore, MotionInput, MotionParams};
+
+const DT: f64 = 0.01;
+
+/// Mean |z_x| and mean λ·z_y (mirrored: positive towards the inner edge) of
+/// the motion pendulum over the last 3 s of 8 s walking on the spot, the
+/// measurement offset by `e` = (x, y·λ) m.
+fn walk_with_offset(bias_time: f64, e: [f64; 2]) -> (f64, f64) {
+    let params = MotionParams {
+        bias_time,
+        ..MotionParams::default()
+    };
+    let balance = Balance::new(Params::default()).unwrap();
+    let mut core = MotionCore::new(params, balance, DT, Robot::builtin());
+    let mut last = core.state(Header::default());
+    let (mut zx, mut zy, mut n) = (0.0, 0.0, 0.0);
+    for k in 0..800u64 {
+        let t = k as f64 * DT;
+        let l = f64::from(last.lambda);
+        let measured = State {
+            c: [last.c[0] + e[0], last.c[1], last.c[2] + l * e[1], last.c[3]],
+            lambda: last.lambda,
+            valid: true,
+            ..State::default()
+        };
+        let out = core.step(&MotionInput {
+            header: Header { k, t, stamp_ns: 0 },
+            measured: Some(measured),
+            ..MotionInput::default()
+        });
+        assert!(out.inner_loop, "no plan given: the inner loop runs");
+        last = out.state;
+        if t >= 5.0 {
+            zx += out.state.z[0].abs();
+            zy += f64::from(out.state.lambda) * out.state.z[1];
+            n += 1.0;
+        }
+    }
+    (zx / n, zy / n)
+}
+
+#[test]
+fn a_steady_offset_is_learnt_and_left_out_of_the_blend() {
+    let (z_open, zy_open) = walk_with_offset(0.0, [0.0, 0.0]);
+    let (z_dragged, _) = walk_with_offset(0.0, [0.01, 0.0]);
+    let (z_learnt, _) = walk_with_offset(1.0, [0.01, 0.0]);
+    // Dragged by ξ·e = 1 mm per cycle, the pendulum needs a ZMP offset to
+    // stay; with the bias learnt it needs none.
+    assert!(z_dragged > z_open + 0.01, "{z_dragged} vs {z_open}");
+    assert!(z_learnt < z_open + 0.002, "{z_learnt} vs {z_open}");
+    // Lateral offsets (mirrored by λ, as foot tilt is) likewise.
+    let (_, zy_dragged) = walk_with_offset(0.0, [0.0, 0.01]);
+    let (_, zy_learnt) = walk_with_offset(1.0, [0.0, 0.01]);
+    assert!(
+        (zy_dragged - zy_open).abs() > 0.005,
+        "{zy_dragged} vs {zy_open}"
+    );
+    assert!(
+        (zy_learnt - zy_open).abs() < 0.002,
+        "{zy_learnt} vs {zy_open}"
+    );
+}
