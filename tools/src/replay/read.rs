@@ -296,6 +296,48 @@ mod tests {
     }
 
     #[test]
+    fn nan_infinities_negative_zero_and_nan_payloads_read_back_bit_exact() {
+        let path =
+            std::env::temp_dir().join(format!("capstep-read-nan-{}.mcap", std::process::id()));
+        let specials = [
+            f64::NAN.to_bits(),
+            (-f64::NAN).to_bits(),
+            0x7ff8_0000_0000_0001,
+            0x7ff0_0000_0000_0001,
+            f64::INFINITY.to_bits(),
+            f64::NEG_INFINITY.to_bits(),
+            (-0.0f64).to_bits(),
+            1, // smallest subnormal
+        ];
+        let mut w = LogWriter::create(&path, &[]).unwrap();
+        let mut sent = Vec::new();
+        for (k, b) in specials.iter().enumerate() {
+            let mut s = Sensors::default();
+            s.header.k = k as u64;
+            s.header.t = k as f64 * 0.01;
+            s.gyro = [f64::from_bits(*b), 0.25, -0.0];
+            s.q.right.knee = f64::from_bits(specials[(k + 3) % specials.len()]);
+            w.cycle(&s).unwrap();
+            sent.push(s);
+        }
+        let counts = w.finish().unwrap();
+        // Every message holds a NaN or ±∞ in its gyro or its knee.
+        assert_eq!(counts.nonfinite, 8);
+        let log = Log::read(&path).unwrap();
+        std::fs::remove_file(&path).unwrap();
+        let back: Vec<Sensors> = log.messages().unwrap();
+        assert_eq!(back.len(), sent.len());
+        let bits = |s: &Sensors| {
+            let mut v = Vec::new();
+            crate::replay::leaves::leaves(s, &mut v).unwrap();
+            v
+        };
+        for (a, b) in sent.iter().zip(&back) {
+            assert_eq!(bits(a), bits(b), "k {}", a.header.k);
+        }
+    }
+
+    #[test]
     fn every_truncation_and_corruption_is_a_note_or_an_error_never_a_panic() {
         let buf = small_log(40);
         let mut last = 0;
