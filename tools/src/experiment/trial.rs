@@ -152,6 +152,9 @@ impl TrialOutcome {
 struct ReportJson {
     fell: bool,
     pushes: Vec<PushJson>,
+    /// The simulator's "duration" when it ran the whole scenario.
+    #[serde(default)]
+    stopped_by: Option<String>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -239,14 +242,17 @@ impl Runner {
         let t0 = Instant::now();
         let status = cmd.status().context("cannot start capstep launch")?;
         let wall_s = t0.elapsed().as_secs_f64();
-        let code = status.code();
-        if !matches!(code, Some(0) | Some(1)) {
-            bail!(
+        let complete = matches!(status.code(), Some(0) | Some(1));
+        // A launcher that failed after the simulator ran the whole scenario
+        // (e.g. it took the simulator's exit 1 on a fall for a crash) still
+        // leaves a valid grade.
+        let outcome = match read_report(&report, spec.dv, wall_s) {
+            Ok((o, ran_through)) if complete || ran_through => o,
+            Ok(_) | Err(_) => bail!(
                 "capstep launch exited with {status} (log: {})",
                 log.display()
-            );
-        }
-        let outcome = read_report(&report, spec.dv, wall_s)?;
+            ),
+        };
         for f in [&scenario, &report, &log] {
             let _ = std::fs::remove_file(f);
         }
@@ -261,14 +267,16 @@ impl Drop for Runner {
     }
 }
 
-/// Reads a run report into the outcome of a trial at `dv`.
-fn read_report(path: &Path, dv: f64, wall_s: f64) -> anyhow::Result<TrialOutcome> {
+/// Reads a run report into the outcome of a trial at `dv`, and whether the
+/// simulator ran the whole scenario.
+fn read_report(path: &Path, dv: f64, wall_s: f64) -> anyhow::Result<(TrialOutcome, bool)> {
     let text =
         std::fs::read_to_string(path).with_context(|| format!("no report {}", path.display()))?;
     let r: ReportJson =
         serde_json::from_str(&text).with_context(|| format!("report {}", path.display()))?;
     let p = r.pushes.first();
-    Ok(TrialOutcome {
+    let ran_through = r.stopped_by.as_deref() == Some("duration");
+    let outcome = TrialOutcome {
         dv,
         fell: r.fell,
         push_at: p.map(|p| p.at),
@@ -276,7 +284,8 @@ fn read_report(path: &Path, dv: f64, wall_s: f64) -> anyhow::Result<TrialOutcome
         recovered: p.is_some_and(|p| p.recovered),
         steps_to_recover: p.and_then(|p| p.steps_to_recover),
         wall_s,
-    })
+    };
+    Ok((outcome, ran_through))
 }
 
 #[cfg(test)]
@@ -335,16 +344,16 @@ mod tests {
         std::fs::create_dir_all(&dir).unwrap();
         let p = dir.join("r.json");
         std::fs::write(&p, r#"{"fell": false, "pushes": [], "steps": 3}"#).unwrap();
-        let o = read_report(&p, 0.3, 1.0).unwrap();
-        assert!(!o.survived() && !o.fell && o.push_at.is_none());
+        let (o, ran_through) = read_report(&p, 0.3, 1.0).unwrap();
+        assert!(!o.survived() && !o.fell && o.push_at.is_none() && !ran_through);
         std::fs::write(
             &p,
             r#"{"fell": false, "pushes": [{"at": 3.4, "impulse": [0,4,0], "momentum_change": [0, 4.0, 0],
-               "recovered": true, "steps_to_recover": 2}]}"#,
+               "recovered": true, "steps_to_recover": 2}], "stopped_by": "duration"}"#,
         )
         .unwrap();
-        let o = read_report(&p, 0.3, 1.0).unwrap();
-        assert!(o.survived() && o.recovered && o.steps_to_recover == Some(2));
+        let (o, ran_through) = read_report(&p, 0.3, 1.0).unwrap();
+        assert!(o.survived() && o.recovered && o.steps_to_recover == Some(2) && ran_through);
         std::fs::write(&p, "{").unwrap();
         assert!(read_report(&p, 0.3, 1.0).is_err());
         let _ = std::fs::remove_dir_all(&dir);
