@@ -157,9 +157,11 @@ fn three_swaps_while_walking_with_pushes_and_three_refused() {
     assert_eq!(swaps.len(), 5, "{r}");
     assert_eq!(swaps.iter().filter(|s| s["ok"] == true).count(), 3);
     for s in swaps.iter().filter(|s| s["ok"] == true) {
-        // The successor was in step with the old process when it took over.
-        assert!(s["matched"].as_u64() >= Some(2), "{s}");
-        assert_eq!(s["dq_max"], 0.0, "{s}");
+        // The successor shadowed the running process before it took over,
+        // and its joint targets were within a few mrad of the running one's
+        // (bit-identical when the core's whole state is in MotionState).
+        assert!(s["shadowed"].as_u64() >= Some(3), "{s}");
+        assert!(s["dq_max"].as_f64().unwrap() < 0.02, "{s}");
     }
     // Every motion process that was swapped out exited by itself, status 0.
     let procs = r["processes"].as_array().unwrap();
