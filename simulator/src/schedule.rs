@@ -186,7 +186,11 @@ mod tests {
         assert_eq!(s.mean_step_duration(), None, "one duration only");
         s.touchdown(0.9, 1);
         assert!((s.mean_step_duration().unwrap() - 0.3).abs() < 1e-12);
-        assert_eq!(s.take_push(1.0, dt), None, "armed at 1.0, no touch-down yet");
+        assert_eq!(
+            s.take_push(1.0, dt),
+            None,
+            "armed at 1.0, no touch-down yet"
+        );
         s.touchdown(1.2, 0);
         // T̄ = (0.3 + 0.3) / 2: due at 1.2 + 0.5 · 0.3 = 1.35.
         assert_eq!(s.take_push(1.33, dt), None);
