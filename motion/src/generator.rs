@@ -290,6 +290,15 @@ impl MotionCore {
     /// process's. Its plan counts only if made for our support leg; otherwise
     /// (inner loop, balance missing or late) the law runs on our own state.
     fn choose_plan(&mut self, input: &MotionInput) -> (Plan, bool) {
+        // The in-process law runs every cycle, used or not: its memory (the
+        // last steps' durations) then follows the motion's own steps, and a
+        // successor that shadows this core for a few steps has the same.
+        let own = self.balance.step(BalanceInput {
+            c: self.c,
+            lambda: self.lambda,
+            v: input.v,
+            elapsed: Some(self.t_since),
+        });
         let external = input.plan.filter(|p| {
             !self.params.open_loop && p.valid && p.lambda == self.lambda && plan_is_finite(p)
         });
@@ -303,23 +312,15 @@ impl MotionCore {
                 },
                 true,
             ),
-            None => {
-                let out = self.balance.step(BalanceInput {
-                    c: self.c,
-                    lambda: self.lambda,
-                    v: input.v,
-                    elapsed: Some(self.t_since),
-                });
-                (
-                    Plan {
-                        z: out.z,
-                        t: out.t_used,
-                        f: out.f,
-                        f_theta: out.f_theta,
-                    },
-                    false,
-                )
-            }
+            None => (
+                Plan {
+                    z: own.z,
+                    t: own.t_used,
+                    f: own.f,
+                    f_theta: own.f_theta,
+                },
+                false,
+            ),
         }
     }
 

@@ -7,9 +7,12 @@
 //!    compares its MotionState[k] with the running one's. On a difference it
 //!    adopts the published state ([`MotionCore::adopt`]), keeping its own
 //!    history, so that after a few cycles it is in step exactly.
-//! 2. After [`SHADOW_MIN`] shadowed cycles, the last [`MATCHES_NEEDED`] of
-//!    them exact (or after [`SHADOW_MAX`] cycles whatever the match, e.g. a
-//!    program with other parameters), it sends READY.
+//! 2. After [`SHADOW_MIN`] shadowed cycles spanning [`EXCHANGES_NEEDED`]
+//!    support exchanges (so that the core's memory of the last steps, which
+//!    MotionState does not carry, is the running one's too), the last
+//!    [`MATCHES_NEEDED`] of them exact (or after [`SHADOW_MAX`] cycles
+//!    whatever the match, e.g. a program with other parameters), it sends
+//!    READY.
 //! 3. The running process, at the next cycle k it handles, answers ACCEPT
 //!    with K = k + 2 and publishes through cycle K − 1: one whole cycle of
 //!    margin for the ACCEPT to arrive before the successor handles K.
@@ -31,10 +34,13 @@ use crate::{MotionCore, MotionOutput};
 
 /// Fewest shadowed cycles before READY.
 pub const SHADOW_MIN: u32 = 3;
+/// Support exchanges the shadowing must span before READY: the in-process
+/// balance law keeps the durations of the last two steps.
+pub const EXCHANGES_NEEDED: u32 = 3;
 /// Consecutive exact matches with the running process needed for READY.
 pub const MATCHES_NEEDED: u32 = 2;
 /// Shadowed cycles after which READY is sent even without exact matches.
-pub const SHADOW_MAX: u32 = 50;
+pub const SHADOW_MAX: u32 = 300;
 /// Cycles between the ACCEPT and the first cycle of the successor.
 pub const ACCEPT_MARGIN: u64 = 2;
 /// Longest time the running process waits for its successor's ACTIVE while
@@ -54,6 +60,10 @@ pub struct Shadow {
     /// Largest |q_shadow − q_running| seen, rad.
     pub dq_max: f64,
     pub ready_sent: bool,
+    /// Support exchanges of the running process seen while shadowing, and
+    /// its step count at the last cycle.
+    pub exchanges: u32,
+    pub last_steps: Option<u32>,
     /// The first cycle to publish, once the running process accepted.
     pub accepted: Option<u64>,
 }
@@ -87,6 +97,10 @@ impl Shadow {
         }
         let Some(ms) = running else { return };
         self.shadowed += 1;
+        if self.last_steps.is_some_and(|s| s != ms.steps) {
+            self.exchanges += 1;
+        }
+        self.last_steps = Some(ms.steps);
         let same = MotionState {
             generation: 0,
             ..out.state
@@ -107,7 +121,8 @@ impl Shadow {
     pub fn ready(&self) -> bool {
         !self.ready_sent
             && self.shadowed >= SHADOW_MIN
-            && (self.in_a_row >= MATCHES_NEEDED || self.shadowed >= SHADOW_MAX)
+            && ((self.in_a_row >= MATCHES_NEEDED && self.exchanges >= EXCHANGES_NEEDED)
+                || self.shadowed >= SHADOW_MAX)
     }
 
     /// The READY message for cycle k.
@@ -265,7 +280,8 @@ mod tests {
         assert_eq!(succ.generation(), running.generation() + 1);
         let mut sh = Shadow::default();
         let mut ready_at = None;
-        for k in 150..200 {
+        let end = 150 + u64::from(SHADOW_MAX);
+        for k in 150..end {
             let a = running.step(&input(k));
             let b = succ.step(&input(k));
             sh.compare(&mut succ, &b, Some(&a.state), Some(&a.targets));
@@ -274,12 +290,18 @@ mod tests {
                 sh.ready_sent = true;
             }
         }
-        assert!(sh.shadowed == 50 && sh.in_a_row >= MATCHES_NEEDED, "{sh:?}");
+        assert!(sh.in_a_row >= MATCHES_NEEDED, "{sh:?}");
+        assert!(sh.exchanges >= EXCHANGES_NEEDED, "{sh:?}");
         let at = ready_at.expect("READY");
-        assert!(at < 150 + SHADOW_MAX as u64, "{at}");
-        // In step: the successor's next cycle equals the running one's.
-        let a = running.step(&input(200));
-        let b = succ.step(&input(200));
+        assert!(at < end - 1, "READY by the exact matches, at {at}");
+        // In step, hidden memory included: every next cycle equals the
+        // running one's.
+        for k in end..end + 100 {
+            let (a, b) = (running.step(&input(k)), succ.step(&input(k)));
+            assert_eq!(a.targets.q, b.targets.q, "cycle {k}");
+        }
+        let a = running.step(&input(end + 100));
+        let b = succ.step(&input(end + 100));
         assert_eq!(a.targets.q, b.targets.q);
         assert_eq!(b.targets.generation, a.targets.generation + 1);
         assert!(sh.dq_max < 0.05, "{}", sh.dq_max);
