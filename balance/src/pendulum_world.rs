@@ -32,6 +32,18 @@ pub struct StepRecord {
     pub z_max: [f64; 2],
 }
 
+impl StepRecord {
+    /// The CoM position in W at the exchange that ended the step, m.
+    pub fn com_at_exchange(&self) -> [f64; 2] {
+        let th = self.foot[2] - self.f_theta;
+        let (s, c) = th.sin_cos();
+        [
+            self.foot[0] - (c * self.f[0] - s * self.f[1]),
+            self.foot[1] - (s * self.f[0] + c * self.f[1]),
+        ]
+    }
+}
+
 /// Outcome of a tick.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Tick {

@@ -3,7 +3,7 @@
 //! take their nominal time.
 
 use capstep_balance::nominal::nominal;
-use capstep_balance::pendulum_world::{nominal_start, PendulumWorld, StepRecord, Tick};
+use capstep_balance::pendulum_world::{nominal_start, PendulumWorld, Tick};
 use capstep_balance::{Balance, BalanceInput, Params};
 
 /// Steps of `duration` s at 100 Hz, the CoM state held at the nominal
@@ -66,21 +66,11 @@ fn nominal_steps_keep_the_commanded_velocity() {
         assert_eq!(w.run_steps([0.0; 3], 4), Tick::Walking);
         assert_eq!(w.run_steps(v, 60), Tick::Walking);
         let r = &w.steps[w.steps.len() - 21..];
-        let (a, b) = (com_at_exchange(&r[0]), com_at_exchange(&r[20]));
+        let (a, b) = (r[0].com_at_exchange(), r[20].com_at_exchange());
         let t: f64 = r[1..].iter().map(|s| s.duration).sum();
         let m = [(b[0] - a[0]) / t, (b[1] - a[1]) / t];
         for i in 0..2 {
             assert!((m[i] - v[i]).abs() < 0.005, "V {v:?}: mean {m:?}");
         }
     }
-}
-
-/// CoM position in W at the exchange that ended step `r`.
-fn com_at_exchange(r: &StepRecord) -> [f64; 2] {
-    let th = r.foot[2] - r.f_theta;
-    let (s, c) = th.sin_cos();
-    [
-        r.foot[0] - (c * r.f[0] - s * r.f[1]),
-        r.foot[1] - (s * r.f[0] + c * r.f[1]),
-    ]
 }

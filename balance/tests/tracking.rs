@@ -1,18 +1,8 @@
 //! Velocity tracking: started walking on the spot and then commanded V, the
 //! mean CoM velocity over the steady-state steps equals V.
 
-use capstep_balance::pendulum_world::{nominal_start, PendulumWorld, StepRecord, Tick};
+use capstep_balance::pendulum_world::{nominal_start, PendulumWorld, Tick};
 use capstep_balance::{Balance, Law, Params};
-
-/// CoM position in W at the exchange that ended step `r`.
-fn com_at_exchange(r: &StepRecord) -> [f64; 2] {
-    let th = r.foot[2] - r.f_theta;
-    let (s, c) = th.sin_cos();
-    [
-        r.foot[0] - (c * r.f[0] - s * r.f[1]),
-        r.foot[1] - (s * r.f[0] + c * r.f[1]),
-    ]
-}
 
 fn mean_velocity(p: &Params, v: [f64; 3]) -> [f64; 2] {
     let b = Balance::new(*p).unwrap();
@@ -21,7 +11,7 @@ fn mean_velocity(p: &Params, v: [f64; 3]) -> [f64; 2] {
     assert_eq!(w.run_steps(v, 60), Tick::Walking);
     // the last 20 steps (an even number: one gait period is two steps)
     let r = &w.steps[w.steps.len() - 21..];
-    let (a, b) = (com_at_exchange(&r[0]), com_at_exchange(&r[20]));
+    let (a, b) = (r[0].com_at_exchange(), r[20].com_at_exchange());
     let t: f64 = r[1..].iter().map(|s| s.duration).sum();
     [(b[0] - a[0]) / t, (b[1] - a[1]) / t]
 }

@@ -122,25 +122,7 @@ impl MotionCore {
         s: &MotionState,
     ) -> Self {
         let mut core = Self::new(params, balance, dt, robot);
-        let [x, y, z, yaw] = s.swing;
-        let [vx, vy, vz, vyaw] = s.swing_vel;
-        let ax = |p, v| Axis { p, v };
-        core.lambda = s.lambda;
-        core.c = s.c;
-        core.z = s.z;
-        core.swing = SwingFoot {
-            x: ax(x, vx),
-            y: ax(y, vy),
-            z: ax(z, vz),
-            yaw: ax(yaw, vyaw),
-        };
-        core.goal = [x, y, yaw];
-        core.t_since = s.phase;
-        core.t_rem = s.t_remaining;
-        core.steps = s.steps;
-        core.support_pose = s.support_pose;
-        core.q_last = Some(s.q);
-        core.bias = s.bias;
+        core.adopt(s);
         core.generation = s.generation + 1;
         core
     }
