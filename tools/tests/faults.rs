@@ -6,7 +6,7 @@
 
 mod common;
 
-use std::process::{Command, Stdio};
+use std::process::Command;
 use std::time::{Duration, Instant};
 
 use serde_json::Value;
@@ -80,19 +80,8 @@ fn each_layer_killed_in_turn_is_restarted_and_the_run_goes_on() {
     let log = d.join("run.mcap");
     let rep = d.join("report.json");
     let scenario = concat!(env!("CARGO_MANIFEST_DIR"), "/../scenarios/swap-pushes.toml");
-    let launcher = Command::new(EXE)
-        .arg("launch")
-        .arg(restarting_launch_file(&d))
-        .args(["--lockstep", "--instance", &inst, "--scenario", scenario])
-        .arg("--log")
-        .arg(&log)
-        .arg("--report")
-        .arg(&rep)
-        .stdin(Stdio::null())
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+    let launch_file = restarting_launch_file(&d);
+    let launcher = common::spawn_lockstep_launch(Some(&launch_file), &inst, scenario, &log, &rep);
     let mut killed = Vec::new();
     let mut k = 200;
     for layer in ["motion", "estimator", "balance"] {

@@ -289,18 +289,7 @@ fn bad_logs_get_clear_errors() {
     // A held simulator run has no State: nothing to verify the balance layer on.
     let held = d.join("held.mcap");
     let instance = format!("replaytest-held-{}", std::process::id());
-    let logger = Proc::start(
-        "logger",
-        &[
-            "node",
-            "logger",
-            "--instance",
-            &instance,
-            "--log",
-            held.to_str().unwrap(),
-        ],
-    );
-    logger.expect("ready", false);
+    let logger = common::start_logger(&instance, &held, &[]);
     let sim = Proc::start(
         "simulator",
         &[
@@ -329,18 +318,7 @@ fn a_sigkilled_logger_loses_at_most_the_last_second() {
     let d = dir("kill");
     let log = d.join("killed.mcap");
     let instance = format!("replaytest-kill-{}", std::process::id());
-    let logger = Proc::start(
-        "logger",
-        &[
-            "node",
-            "logger",
-            "--instance",
-            &instance,
-            "--log",
-            log.to_str().unwrap(),
-        ],
-    );
-    logger.expect("ready", false);
+    let logger = common::start_logger(&instance, &log, &[]);
     let sim = Proc::start(
         "simulator",
         &[

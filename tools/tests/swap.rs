@@ -81,18 +81,7 @@ fn three_swaps_while_walking_with_pushes_and_three_refused() {
     let log = d.join("run.mcap");
     let rep = d.join("report.json");
     let scenario = concat!(env!("CARGO_MANIFEST_DIR"), "/../scenarios/swap-pushes.toml");
-    let launcher = Command::new(EXE)
-        .args(["launch", "--lockstep", "--instance", &inst])
-        .args(["--scenario", scenario])
-        .arg("--log")
-        .arg(&log)
-        .arg("--report")
-        .arg(&rep)
-        .stdin(Stdio::null())
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+    let launcher = common::spawn_lockstep_launch(None, &inst, scenario, &log, &rep);
     let s = wait_cycle(&inst, 200);
     let motion_pid = |s: &Value| {
         s["processes"]

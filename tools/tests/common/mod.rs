@@ -105,29 +105,55 @@ pub fn counts_line(out: &[String]) -> Value {
     serde_json::from_str::<Value>(line).unwrap()["log"].clone()
 }
 
+/// Starts `capstep launch [launch_file] --lockstep` on `instance` with
+/// `scenario`, logging to `log` and reporting to `report`; stdout is
+/// discarded, stderr piped.
+pub fn spawn_lockstep_launch(
+    launch_file: Option<&Path>,
+    instance: &str,
+    scenario: &str,
+    log: &Path,
+    report: &Path,
+) -> Child {
+    let mut cmd = Command::new(EXE);
+    cmd.arg("launch");
+    if let Some(f) = launch_file {
+        cmd.arg(f);
+    }
+    cmd.args(["--lockstep", "--instance", instance, "--scenario", scenario])
+        .arg("--log")
+        .arg(log)
+        .arg("--report")
+        .arg(report)
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
+/// Starts `capstep node logger` on `instance` writing `log` (with `extra`
+/// flags) and waits until it is ready.
+pub fn start_logger(instance: &str, log: &Path, extra: &[&str]) -> Proc {
+    let mut args = vec!["node", "logger", "--instance", instance, "--log"];
+    args.push(log.to_str().unwrap());
+    args.extend_from_slice(extra);
+    let logger = Proc::start("logger", &args);
+    logger.expect("ready", false);
+    logger
+}
+
 /// Runs the whole pipeline in lockstep for `duration` s of sim time with a
 /// logger writing `log`; returns the logger's counts line.
 pub fn run_pipeline(tag: &str, log: &Path, duration: &str) -> Value {
     let instance = format!("logtest-{tag}-{}", std::process::id());
     let scenario = concat!(env!("CARGO_MANIFEST_DIR"), "/../scenarios/stand.toml");
     let params = format!("balance={BALANCE_PARAMS}");
-    let logger = Proc::start(
-        "logger",
-        &[
-            "node",
-            "logger",
-            "--instance",
-            &instance,
-            "--log",
-            log.to_str().unwrap(),
-            "--lockstep",
-            "--scenario",
-            scenario,
-            "--params",
-            &params,
-        ],
+    let logger = start_logger(
+        &instance,
+        log,
+        &["--lockstep", "--scenario", scenario, "--params", &params],
     );
-    logger.expect("ready", false);
     let est = Proc::start("estimator", &["node", "estimator", "--instance", &instance]);
     let bal = Proc::start(
         "balance",
