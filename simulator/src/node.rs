@@ -385,9 +385,7 @@ fn cycles(
         if push.is_some() {
             tally.pushes_applied += 1;
         }
-        let stamp = monotonic_ns();
-        obs.sensors.header.stamp_ns = stamp;
-        obs.truth.header.stamp_ns = stamp;
+        obs.truth.header.stamp_ns = monotonic_ns();
         let header = obs.sensors.header;
         let command = Command {
             header,
@@ -403,14 +401,6 @@ fn cycles(
         // sensors (or by what follows from them) finds its cycle's command.
         ports.command.publish(&command)?;
         ports.push.publish(&push_msg)?;
-        // Scenario sensor faults corrupt what is published, not the physics.
-        let mut sensors = obs.sensors;
-        for f in schedule.scenario().sensor_faults.iter() {
-            if f.active(k, period) {
-                f.apply(&mut sensors);
-            }
-        }
-        ports.sensors.publish(&sensors)?;
         ports.truth.publish(&obs.truth)?;
         tally.eval.observe(&obs.truth, &command, &push_msg);
         // Touch-downs time the phase-triggered pushes.
@@ -427,6 +417,17 @@ fn cycles(
             tally.fall_time = Some(t);
             tracing::warn!(t, "the robot fell");
         }
+        // Sensors[k] last, stamped as they leave: the latency runs from here
+        // to JointTargets[k], and the bookkeeping above is not part of it.
+        // Scenario sensor faults corrupt what is published, not the physics.
+        let mut sensors = obs.sensors;
+        sensors.header.stamp_ns = monotonic_ns();
+        for f in schedule.scenario().sensor_faults.iter() {
+            if f.active(k, period) {
+                f.apply(&mut sensors);
+            }
+        }
+        ports.sensors.publish(&sensors)?;
         if bus.should_stop() {
             return Ok("signal");
         }

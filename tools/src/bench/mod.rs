@@ -53,8 +53,8 @@ pub struct BenchArgs {
     /// --speed: alternate this many bare and pipeline runs; the median counts.
     #[arg(long, default_value_t = 3)]
     pub repeat: usize,
-    /// SCHED_FIFO in pipeline order (simulator 60 < estimator 70 < balance
-    /// 75 < motion 80), every node on the last CPU, mlockall (overrides the
+    /// SCHED_FIFO falling along the chain (estimator 80 > balance 75 >
+    /// motion 70 > simulator 60), every node on the last CPU, mlockall (overrides the
     /// launch file's real-time keys; --speed: the bare simulator too).
     #[arg(long)]
     pub rt: bool,
@@ -63,15 +63,19 @@ pub struct BenchArgs {
     pub instance: Option<String>,
 }
 
-/// `--rt`: SCHED_FIFO priorities in pipeline order, so that on one CPU each
-/// process that a message wakes preempts the one that published it (the
-/// motion node, which also waits for Sensors[k], highest), and the cycle
-/// runs through the chain without a cross-CPU wake-up.
+/// `--rt`: SCHED_FIFO priorities, on one CPU, falling along the chain
+/// (estimator 80 > balance 75 > motion 70 > simulator 60). Each stage runs to
+/// completion before the next: Sensors[k] wake the estimator and (without
+/// preempting) the motion node, which then runs once, after the plan, instead
+/// of waking for the sensors and again for the plan. One context switch per
+/// hop; measured p50 at 1 kHz 110 → 72–90 µs against rising priorities.
+/// Putting the simulator on the other CPU (so its physics step does not
+/// evict the chain's caches) doubled p50: a cross-CPU wake-up costs more.
 pub const CHAIN_PRIORITIES: [(&str, u8); 4] = [
     ("simulator", 60),
-    ("estimator", 70),
+    ("estimator", 80),
     ("balance", 75),
-    ("motion", 80),
+    ("motion", 70),
 ];
 
 /// The physics rate for control rate `hz`: the smallest whole multiple of
