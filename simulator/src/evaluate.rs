@@ -2,8 +2,8 @@
 //! push recovery. Pure: fed one cycle at a time (GroundTruth, Command, Push),
 //! so the simulator, tests and replay all grade a run the same way.
 //!
-//! - A **footstep** is a foot touching down (contact after at least
-//!   `min_air` cycles in the air). Its vector is the landing sole's position
+//! - A **footstep** is a foot touching down (a normal force under its sole,
+//!   after at least `min_air` cycles in the air and a rise of `min_lift`). Its vector is the landing sole's position
 //!   relative to the other sole, in that sole's heading frame; its step time
 //!   is the time since the previous touch-down.
 //! - A **velocity segment** starts whenever the commanded V changes. Its
@@ -23,6 +23,10 @@ use serde::{Deserialize, Serialize};
 pub struct EvalConfig {
     /// Cycles a foot must be in the air before a contact counts as a footstep.
     pub min_air: u32,
+    /// Height a sole must rise above where it last touched before a contact
+    /// counts as a footstep, m: a sole that bounces on landing, or rocks on
+    /// an edge, does not step.
+    pub min_lift: f64,
     /// Seconds skipped at the start of each velocity segment.
     pub settle: f64,
     /// Seconds after a push within which it must be recovered.
@@ -37,6 +41,7 @@ impl Default for EvalConfig {
     fn default() -> Self {
         Self {
             min_air: 3,
+            min_lift: 0.01,
             settle: 2.0,
             recover_window: 5.0,
             tolerance: 0.1,
@@ -46,7 +51,7 @@ impl Default for EvalConfig {
 }
 
 /// One footstep.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Footstep {
     /// Touch-down time, s.
     pub t: f64,
@@ -84,7 +89,6 @@ pub struct Evaluation {
     pub steps: usize,
     pub velocity: Vec<VelocitySegment>,
     pub pushes: Vec<PushOutcome>,
-    #[serde(skip)]
     pub footsteps: Vec<Footstep>,
 }
 
@@ -103,6 +107,9 @@ struct Segment {
 pub struct Evaluator {
     cfg: EvalConfig,
     air: [u32; 2],
+    /// Sole height where each foot last touched, and its highest since, m.
+    touch_z: [Option<f64>; 2],
+    peak_z: [f64; 2],
     steps: Vec<Footstep>,
     segments: Vec<VelocitySegment>,
     current: Option<Segment>,
@@ -132,6 +139,8 @@ impl Evaluator {
         Self {
             cfg,
             air: [0; 2],
+            touch_z: [None; 2],
+            peak_z: [f64::NEG_INFINITY; 2],
             steps: Vec::new(),
             segments: Vec::new(),
             current: None,
@@ -158,11 +167,18 @@ impl Evaluator {
 
     fn footsteps(&mut self, g: &GroundTruth, t: f64) {
         for foot in 0..2 {
+            let z = g.foot_pos[foot][2];
             if !g.contact[foot] {
                 self.air[foot] += 1;
+                self.peak_z[foot] = self.peak_z[foot].max(z);
                 continue;
             }
-            if self.air[foot] >= self.cfg.min_air {
+            // Before the first touch, any height counts as lifted.
+            let lifted =
+                self.touch_z[foot].is_none_or(|z0| self.peak_z[foot] - z0 >= self.cfg.min_lift);
+            self.touch_z[foot] = Some(z);
+            self.peak_z[foot] = z;
+            if self.air[foot] >= self.cfg.min_air && lifted {
                 let other = 1 - foot;
                 let yaw = yaw_of(&g.foot_quat[other]);
                 let (s, c) = yaw.sin_cos();
@@ -330,6 +346,7 @@ mod tests {
             g.foot_pos[1] = [0.0, -0.08, 0.0];
             if phase > 0.1 && phase < 0.3 {
                 g.contact[swing] = false;
+                g.foot_pos[swing][2] = 0.03;
             }
             // The swing foot of swing number n lands at x = disturbed(n).
             g.foot_pos[swing][0] = disturbed((t / 0.5) as usize);
@@ -362,6 +379,37 @@ mod tests {
         assert_eq!(e.velocity[1].commanded, [0.1, 0.0, 0.0]);
         assert!(e.velocity[1].achieved.is_none(), "shorter than settle");
         assert_eq!(e.velocity[0].achieved, Some([0.0, 0.0, 0.0]));
+    }
+
+    #[test]
+    fn a_sole_that_bounces_on_landing_steps_once() {
+        // Each landing bounces: 3 cycles off the ground, 2 mm up.
+        let mut ev = Evaluator::new(EvalConfig::default());
+        let dt = 0.01;
+        for k in 0..300u64 {
+            let t = k as f64 * dt;
+            let phase = k % 50;
+            let swing = (k / 50) as usize % 2;
+            let mut g = GroundTruth {
+                header: Header { k, t, stamp_ns: 0 },
+                contact: [true, true],
+                ..GroundTruth::default()
+            };
+            g.foot_pos[1][1] = -0.16;
+            if (10..30).contains(&phase) {
+                g.contact[swing] = false;
+                g.foot_pos[swing][2] = 0.03;
+            } else if (32..35).contains(&phase) {
+                g.contact[swing] = false;
+                g.foot_pos[swing][2] = 0.002;
+            }
+            ev.observe(&g, &Command::default(), &Push::default());
+        }
+        let e = ev.finish();
+        assert_eq!(e.steps, 6, "{:?}", e.footsteps);
+        for s in e.footsteps.iter().skip(1) {
+            assert!((s.step_time.unwrap() - 0.5).abs() < 1e-9, "{s:?}");
+        }
     }
 
     #[test]

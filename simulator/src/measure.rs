@@ -63,15 +63,23 @@ pub fn feet(w: &World) -> ([[f64; 3]; 2], [[f64; 4]; 2]) {
     (pos, rot)
 }
 
+/// Least normal force of the last physics step under a sole that counts as
+/// touching the ground, N. Rapier also keeps speculative contacts for a sole
+/// up to its prediction distance (2 cm) above the ground; they carry no load
+/// and are not a touch-down.
+pub const TOUCH_FORCE: f64 = 1.0;
+
 /// The contact impulse the ground applied to each foot during the last
-/// physics step (N·s, W), and whether the foot touches the ground.
+/// physics step (N·s, W), and whether the foot touches the ground (a normal
+/// force of at least [`TOUCH_FORCE`]).
 pub fn foot_contacts(w: &World) -> ([[f64; 3]; 2], [bool; 2]) {
+    let dt = w.physics.integration_parameters.dt as f64;
     let mut imp = [[0.0; 3]; 2];
     let mut touch = [false; 2];
     for (i, f) in w.feet.iter().enumerate() {
         if let Some(pair) = w.physics.narrow_phase.contact_pair(f.collider, w.ground) {
             imp[i] = on_robot(pair, f.collider);
-            touch[i] = pair.has_any_active_contact();
+            touch[i] = pair.has_any_active_contact() && imp[i][2] >= TOUCH_FORCE * dt;
         }
     }
     (imp, touch)

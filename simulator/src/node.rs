@@ -223,6 +223,7 @@ pub fn run(args: Args) -> Result<ExitCode, NodeError> {
             .map(|(m, graded)| PushReport::graded(m, graded))
             .collect(),
         steps: evaluation.steps,
+        footsteps: evaluation.footsteps,
         velocity: evaluation.velocity,
         stopped_by: stopped_by.to_owned(),
     };

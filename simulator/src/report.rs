@@ -108,6 +108,9 @@ pub struct Report {
     pub pushes: Vec<PushReport>,
     /// Footsteps (touch-downs seen in the ground truth).
     pub steps: usize,
+    /// Every footstep: touch-down time, foot (0 left, 1 right), landing
+    /// position relative to the other sole in its heading frame, step time.
+    pub footsteps: Vec<crate::evaluate::Footstep>,
     /// Commanded and achieved velocity per segment of constant command.
     pub velocity: Vec<VelocitySegment>,
     /// Why the run ended: "duration", "signal", "fell".

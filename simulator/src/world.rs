@@ -71,6 +71,26 @@ impl World {
         p.num_solver_iterations = cfg.solver_iterations;
         p.friction_model = FrictionModel::Coulomb;
         p.contact_recycling = false;
+        // TEMP-EXPERIMENT
+        let ev = |k: &str| std::env::var(k).ok().and_then(|v| v.parse::<f64>().ok());
+        if let Some(v) = ev("RP_PGS") {
+            p.num_internal_pgs_iterations = v as usize;
+        }
+        if let Some(v) = ev("RP_STAB") {
+            p.num_internal_stabilization_iterations = v as usize;
+        }
+        if ev("RP_FBIAS").is_some() {
+            p.friction_in_bias_pass = true;
+        }
+        if ev("RP_CLUSTER").is_some() {
+            p.contact_clustering = false;
+        }
+        if ev("RP_SIMPLE").is_some() {
+            p.friction_model = FrictionModel::Simplified;
+        }
+        if let Some(v) = ev("RP_WS") {
+            p.warmstart_coefficient = v as Real;
+        }
 
         let options = UrdfLoaderOptions {
             rigid_body_blueprint: RigidBodyBuilder::dynamic().can_sleep(false),

@@ -399,3 +399,30 @@ fn sensor_noise_has_the_configured_spread_and_quantization() {
         }
     }
 }
+
+#[test]
+fn a_sole_within_the_contact_prediction_distance_is_not_touching() {
+    // Dropped from 1 cm, inside rapier's 2 cm prediction distance: the soles
+    // have speculative contacts but no load until they land.
+    let cfg = SimConfig {
+        drop_height: 0.01,
+        ..SimConfig::default()
+    };
+    let mut sim = new_sim(cfg);
+    let obs = run(&mut sim, 0.5, &[]);
+    let first = obs.iter().position(|o| o.truth.contact.iter().any(|&c| c));
+    let first = first.expect("the robot lands");
+    // Free fall of 1 cm takes sqrt(2 h / g) = 45 ms.
+    let t_land = (2.0 * 0.01 / 9.81f64).sqrt();
+    assert!(
+        obs[first].sensors.header.t >= t_land - sim.period(),
+        "touching at {} s, before the soles could land",
+        obs[first].sensors.header.t
+    );
+    for o in &obs[..first] {
+        assert_eq!(o.sensors.foot_force, [0.0, 0.0]);
+    }
+    let last = obs.last().unwrap();
+    assert_eq!(last.truth.contact, [true, true], "standing on both soles");
+    assert!(last.sensors.foot_force.iter().all(|&f| f > 20.0));
+}
