@@ -9,6 +9,7 @@ use crate::cadence::{scaled_velocity, Cadence};
 use crate::lateral::{self, Mirrored};
 use crate::nominal::{nominal, Nominal};
 use crate::params::{Law, ParamError, Params};
+use crate::trim::{StepOdometry, Trim};
 use crate::{sagittal, turn};
 
 /// What the balance controller sees in one cycle.
@@ -88,6 +89,10 @@ pub struct Balance {
     prev_duration: Option<f64>,
     /// Durations of the last steps (see `cadence.rs`).
     cadence: Cadence,
+    /// Odometry trim of V (see `trim.rs`), and the CoM state of the last
+    /// valid input (the old foot's side of a support exchange).
+    trim: Trim,
+    last_c: Option<[f64; 4]>,
     /// Elapsed time of the last input and its increment from the input
     /// before (the cycle period), s.
     last_elapsed: Option<f64>,
@@ -106,6 +111,8 @@ impl Balance {
             last_end: None,
             prev_duration: None,
             cadence: Cadence::default(),
+            trim: Trim::default(),
+            last_c: None,
             last_elapsed: None,
             period: None,
             nominal_cache: [None; 2],
@@ -128,7 +135,16 @@ impl Balance {
                 if let (Some(e0), Some(dt), Some(e1)) =
                     (self.last_elapsed, self.period, input.elapsed)
                 {
-                    self.cadence.record(e0 + dt - e1);
+                    let duration = e0 + dt - e1;
+                    self.cadence.record(duration);
+                    if let (Some(c_old), Law::Capstep) = (self.last_c, self.params.law) {
+                        let step = StepOdometry {
+                            d: Trim::displacement(c_old, input.c, dt),
+                            duration,
+                        };
+                        let gain = self.params.trim_gain;
+                        self.trim.record(step, last.v, gain);
+                    }
                 }
             } else if let (Some(e0), Some(e1)) = (self.last_elapsed, input.elapsed) {
                 if e1 > e0 {
@@ -156,10 +172,12 @@ impl Balance {
         let history = History {
             prev_duration: self.prev_duration,
             t_mean,
+            trim: self.trim.value(bound_velocity(&self.params, input.v)),
         };
         match cycle_core(&self.params, &input, history, &mut nominal_of) {
             Some(out) => {
                 self.last = Some(out);
+                self.last_c = Some(input.c);
                 self.last_end = input.elapsed.map(|e| e + out.t_used);
                 out
             }
@@ -227,6 +245,7 @@ pub fn cycle_with(
     let history = History {
         prev_duration,
         t_mean: None,
+        trim: [0.0; 2],
     };
     cycle_core(p, input, history, &mut nominal)
 }
@@ -238,6 +257,8 @@ struct History {
     prev_duration: Option<f64>,
     /// Mean duration of the last steps (cadence), s.
     t_mean: Option<f64>,
+    /// Odometry trim added to (V_x, V_y) for the nominal, m/s.
+    trim: [f64; 2],
 }
 
 fn cycle_core(
@@ -254,9 +275,12 @@ fn cycle_core(
     }
     let l = f64::from(input.lambda);
     let v = bound_velocity(p, input.v);
-    let mut n: Nominal = nominal_of(p, l, v);
+    // capstep: the nominal for V plus the odometry trim (zero without it).
+    let [tx, ty] = history.trim;
+    let v_nominal = bound_velocity(p, [v[0] + tx, v[1] + ty, v[2]]);
+    let mut n: Nominal = nominal_of(p, l, v_nominal);
     if let Some(t_mean) = history.t_mean {
-        n = nominal_of(p, l, scaled_velocity(v, t_mean, n.t_step));
+        n = nominal_of(p, l, scaled_velocity(v_nominal, t_mean, n.t_step));
     }
     let s = n.s;
     let [cx, cxd, cy, cyd] = input.c;

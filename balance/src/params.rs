@@ -84,6 +84,10 @@ pub struct Params {
     /// V · T̄ / T_step, T̄ the mean duration of the last `cadence_steps`
     /// steps, so the mean speed stays V. 0 (default): off.
     pub cadence_steps: u32,
+    /// capstep: gain of the odometry trim of V per gait cycle (two steps),
+    /// 1: the walked velocity, measured from the CoM's jump between the feet
+    /// at each support exchange, is driven to V (`trim.rs`). 0 (default): off.
+    pub trim_gain: f64,
     /// The control law. Default capstep.
     pub law: Law,
 }
@@ -109,6 +113,7 @@ impl Default for Params {
             cp_margin: 0.005,
             t_max: 1.0,
             cadence_steps: 0,
+            trim_gain: 0.0,
             law: Law::Capstep,
         }
     }
@@ -167,6 +172,9 @@ impl Params {
             if !(lo.is_finite() && hi.is_finite() && lo <= hi) {
                 return err(key, "must be [min, max], finite, min <= max");
             }
+        }
+        if !(self.trim_gain.is_finite() && (0.0..=1.0).contains(&self.trim_gain)) {
+            return err("trim_gain", "must be finite, in [0, 1]");
         }
         if self.cadence_steps as usize > crate::cadence::MAX_STEPS {
             return err("cadence_steps", "must be at most 8");

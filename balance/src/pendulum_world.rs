@@ -71,6 +71,9 @@ pub struct PendulumWorld {
     pub steps: Vec<StepRecord>,
     /// The last plan.
     pub plan: Option<BalanceOutput>,
+    /// A placement error of the plant: each footstep lands this far off the
+    /// plan, (forward, outward) in S, m. Zero: the ideal plant.
+    pub footstep_error: [f64; 2],
     z_max: [f64; 2],
 }
 
@@ -95,6 +98,7 @@ impl PendulumWorld {
             t: 0.0,
             steps: Vec::new(),
             plan: None,
+            footstep_error: [0.0; 2],
             z_max: [0.0; 2],
         }
     }
@@ -139,7 +143,9 @@ impl PendulumWorld {
 
     fn exchange(&mut self, plan: &BalanceOutput) {
         let [x, xd, y, yd] = self.c;
-        let (f, th) = (plan.f, plan.f_theta);
+        let e = self.footstep_error;
+        let f = [plan.f[0] + e[0], plan.f[1] + e[1] * plan.f[1].signum()];
+        let th = plan.f_theta;
         let (sn, cs) = th.sin_cos();
         // CoM relative to the new foot, rotated into its frame by −f_θ.
         let rot = |a: f64, b: f64| [cs * a + sn * b, -sn * a + cs * b];

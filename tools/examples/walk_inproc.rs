@@ -6,7 +6,7 @@
 //! `cargo run --release --example walk_inproc -- [open|closed] [VX VY VTHETA] [SECONDS]`
 //!
 //! Knobs (environment): simulator `KP`, `KD`, `MU` (friction), `ITER`
-//! (solver iterations); balance `C`, `ALPHA`, `DELTA`, `TMIN`, `ZY` (lateral
+//! (solver iterations); balance `C`, `CAD` (cadence steps), `TRIM` (trim gain), `ALPHA`, `DELTA`, `TMIN`, `ZY` (lateral
 //! ZMP bound), `ZXB`/`ZXF` (sagittal ZMP bounds); motion `XI`, `SH` (step
 //! height), `H` (CoM height), `CF` (early-contact force), `GOAL_FROM_MOTION`
 //! (place the swing foot from the motion pendulum); `FWD` (forward the
@@ -46,6 +46,7 @@ fn main() {
         delta: envf("DELTA", d0.delta),
         t_min: envf("TMIN", d0.t_min),
         cadence_steps: envf("CAD", 0.0) as u32,
+        trim_gain: envf("TRIM", 0.0),
         sigma: {
             // σ of eqs. (12), (13): mean speed 2 s_x / 2τ = V_x^max.
             let x = (envf("DELTA", d0.delta) / envf("ALPHA", d0.alpha)).acosh();

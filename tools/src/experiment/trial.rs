@@ -19,9 +19,10 @@ use anyhow::{bail, Context};
 use serde::{Deserialize, Serialize};
 
 /// Walking time before the push is armed, s.
-pub const SETTLE: f64 = 3.0;
-/// Run length, s: the push comes at ≈ 3.0–3.8 s, leaving ≥ 4 s to recover.
-pub const DURATION: f64 = 8.0;
+pub const SETTLE: f64 = 5.0;
+/// Run length, s: the push comes at ≈ 5.0–5.8 s (steady walking), leaving
+/// ≥ 4 s to recover.
+pub const DURATION: f64 = 10.0;
 
 /// A push direction in the world frame W (x forward, y left); the robot
 /// starts facing +x and keeps its heading within a few degrees.
