@@ -81,9 +81,7 @@ impl Trim {
         if !translating(v) {
             return None;
         }
-        let Some(prev) = self.last.replace(step) else {
-            return None;
-        };
+        let prev = self.last.replace(step)?;
         // Closes a cycle every second step: pair (1, 2), then (3, 4), ...
         self.last = None;
         let t = prev.duration + step.duration;
