@@ -11,6 +11,8 @@ const EXE: &str = env!("CARGO_BIN_EXE_capstep");
 const LAUNCH: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../launch.toml");
 /// Total mass of model/robot.urdf, kg.
 const MASS: f64 = 13.5;
+/// Walking time before a push is armed, s (`experiment::trial::SETTLE`).
+const SETTLE: f64 = 5.0;
 
 #[test]
 fn a_one_cell_push_map_bisects_real_runs() {
@@ -65,10 +67,10 @@ fn a_one_cell_push_map_bisects_real_runs() {
         .fold(0.0, f64::max);
     assert!((cell["max_dv"].as_f64().unwrap() - best).abs() < 1e-12);
     for t in trials {
-        // Applied after the 3 s settle, at the phase of a step (< 1 s later),
+        // Applied after the settle, at the phase of a step (< 1 s later),
         // as a momentum change m · Δv towards −y (within 1 %).
         let at = t["push_at"].as_f64().unwrap();
-        assert!((3.0..4.0).contains(&at), "push at {at}");
+        assert!((SETTLE..SETTLE + 1.0).contains(&at), "push at {at}");
         let p: Vec<f64> = t["momentum_change"]
             .as_array()
             .unwrap()
