@@ -11,7 +11,8 @@
 //!
 //! [[push]]                              # an impulse on the trunk
 //! at = 5.0                              # s, in [0, duration]
-//! impulse = [0.0, 1.0, 0.0]             # N·s, world frame W
+//! impulse = [0.0, 1.0, 0.0]             # N·s, in `frame`
+//! # frame = "world"                     # optional: "world" (W, default) | "heading"
 //! # phase = 0.3                         # optional, in [0, 1): see below
 //! # support = "left"                    # optional with phase: "left" | "right"
 //!
@@ -28,6 +29,10 @@
 //! have been measured, the push waits `phase` × T̄ and is then applied, where
 //! T̄ is the mean of the last two measured step durations (touch-down to
 //! touch-down, ground truth). See `capstep_simulator::schedule`.
+//!
+//! A push in `frame = "heading"` is given in the robot's heading frame (x
+//! along the trunk's heading, y to its left, z up): "from behind" stays from
+//! behind when the robot has turned. It is rotated into W when applied.
 //!
 //! `[[sensor_fault]]` tables replace sensor readings by NaN, ±∞ or another
 //! value for a few cycles (see [`SensorFault`] for the keys).
@@ -58,10 +63,35 @@ pub struct VelocitySegment {
 pub struct ScheduledPush {
     /// Time, s.
     pub at: f64,
-    /// Impulse on the trunk, N·s, in W.
+    /// Impulse on the trunk, N·s, in `frame`.
     pub impulse: [f64; 3],
+    pub frame: PushFrame,
     /// Timed by the gait: applied at a phase of the step after `at`.
     pub phase: Option<PhaseTrigger>,
+}
+
+/// The frame a scheduled push's impulse is given in.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum PushFrame {
+    /// The world frame W.
+    #[default]
+    World,
+    /// The robot's heading frame: W turned by the trunk's yaw at the push.
+    Heading,
+}
+
+impl PushFrame {
+    /// `impulse` in W, for a trunk heading (yaw in W) of `heading` rad.
+    pub fn to_world(self, impulse: [f64; 3], heading: f64) -> [f64; 3] {
+        match self {
+            PushFrame::World => impulse,
+            PushFrame::Heading => {
+                let (s, c) = heading.sin_cos();
+                let [x, y, z] = impulse;
+                [c * x - s * y, s * x + c * y, z]
+            }
+        }
+    }
 }
 
 /// A push timed at a phase of the step (see the module doc).
@@ -154,9 +184,15 @@ impl Scenario {
                 .f64_array::<3>("impulse")?
                 .ok_or_else(|| t.error("impulse", "missing required key (3 finite numbers, N·s)"))?
                 .value;
+            let frame = push_frame(&mut t)?;
             let phase = phase_trigger(&mut t)?;
             t.finish()?;
-            pushes.push(ScheduledPush { at, impulse, phase });
+            pushes.push(ScheduledPush {
+                at,
+                impulse,
+                frame,
+                phase,
+            });
         }
         let mut sensor_faults = Vec::new();
         for mut t in root.tables("sensor_fault")? {
@@ -212,6 +248,24 @@ fn time(t: &mut Table<'_, '_>, duration: f64, previous: Option<f64>) -> Result<f
         }
     }
     Ok(at.value)
+}
+
+/// Reads the optional `frame` of a push.
+fn push_frame(t: &mut Table<'_, '_>) -> Result<PushFrame, ConfigError> {
+    let Some(f) = t.str("frame")? else {
+        return Ok(PushFrame::World);
+    };
+    match f.value {
+        "world" => Ok(PushFrame::World),
+        "heading" => Ok(PushFrame::Heading),
+        other => Err(ConfigError {
+            line: f.line,
+            ..t.error(
+                "frame",
+                format!("expected \"world\" or \"heading\", found \"{other}\""),
+            )
+        }),
+    }
 }
 
 /// Reads the optional `phase` and `support` of a push.
@@ -297,6 +351,7 @@ impulse = [0.0, 1.0, 0.0]
             vec![ScheduledPush {
                 at: 5.0,
                 impulse: [0.0, 1.0, 0.0],
+                frame: PushFrame::World,
                 phase: None,
             }]
         );
@@ -314,6 +369,29 @@ impulse = [0.0, 1.0, 0.0]
         );
         let e = err("duration = 10\n[[push]]\nat = 1\nimpulse = [1, nan, 0]\n");
         assert_eq!((e.line, e.key.as_str()), (4, "impulse"));
+    }
+
+    #[test]
+    fn a_push_in_the_heading_frame_turns_with_the_robot() {
+        let s = Scenario::parse(
+            "h.toml",
+            "duration = 10\n[[push]]\nat = 1\nimpulse = [6, 0, 0]\nframe = \"heading\"\n",
+        )
+        .unwrap();
+        let p = s.pushes[0];
+        assert_eq!(p.frame, PushFrame::Heading);
+        // From behind a robot facing +y is along +y in W.
+        let w = p.frame.to_world(p.impulse, std::f64::consts::FRAC_PI_2);
+        assert!(w[0].abs() < 1e-12 && (w[1] - 6.0).abs() < 1e-12 && w[2] == 0.0);
+        assert_eq!(
+            PushFrame::World.to_world([1.0, 2.0, 3.0], 0.7),
+            [1.0, 2.0, 3.0]
+        );
+        let e = err("duration = 10\n[[push]]\nat = 1\nimpulse = [1, 0, 0]\nframe = \"robot\"\n");
+        assert_eq!(
+            e.to_string(),
+            "scenarios/x.toml:5: key 'frame': expected \"world\" or \"heading\", found \"robot\""
+        );
     }
 
     #[test]

@@ -125,7 +125,8 @@ impl Default for Evaluator {
     }
 }
 
-fn yaw_of(q: &[f64; 4]) -> f64 {
+/// Yaw of the unit quaternion (w, x, y, z), rad.
+pub(crate) fn yaw_of(q: &[f64; 4]) -> f64 {
     let [w, x, y, z] = *q;
     (2.0 * (w * z + x * y)).atan2(1.0 - 2.0 * (y * y + z * z))
 }

@@ -382,7 +382,8 @@ fn cycles(
         if let Some(r) = ports.command_requests.latest()? {
             schedule.request_command(t, r.v);
         }
-        let push = schedule.take_push(t, period);
+        let heading = crate::evaluate::yaw_of(&obs.truth.trunk_quat);
+        let push = schedule.take_push(t, period, heading);
         if push.is_some() {
             tally.pushes_applied += 1;
         }

@@ -9,13 +9,14 @@
 //! two touch-down-to-touch-down intervals. It is applied in the control cycle
 //! covering that time, i.e. up to one control period early (10 ms at 100 Hz).
 
-use capstep_interfaces::scenario::{PhaseTrigger, Scenario};
+use capstep_interfaces::scenario::{PhaseTrigger, PushFrame, Scenario};
 
 /// A phase-timed push whose `at` has passed.
 #[derive(Debug, Clone, Copy)]
 struct Armed {
     trigger: PhaseTrigger,
     impulse: [f64; 3],
+    frame: PushFrame,
     /// Sim time it is due, s, once its touch-down has come.
     due: Option<f64>,
 }
@@ -103,9 +104,10 @@ impl Schedule {
         }
     }
 
-    /// The total impulse to apply in the cycle covering [t, t + period):
-    /// scenario pushes due in it plus pending requests; `None` when there is none.
-    pub fn take_push(&mut self, t: f64, period: f64) -> Option<[f64; 3]> {
+    /// The total impulse to apply in the cycle covering [t, t + period), in
+    /// W: scenario pushes due in it (those in the heading frame turned by the
+    /// trunk's `heading`, rad) plus pending requests; `None` when there is none.
+    pub fn take_push(&mut self, t: f64, period: f64, heading: f64) -> Option<[f64; 3]> {
         // Half a nanosecond of tolerance so that a push at exactly k·T lands in cycle k.
         let end = t + period - 5e-10;
         let mut total: Option<[f64; 3]> = None;
@@ -120,10 +122,11 @@ impl Schedule {
                 break;
             }
             match p.phase {
-                None => add(p.impulse),
+                None => add(p.frame.to_world(p.impulse, heading)),
                 Some(trigger) => self.armed.push(Armed {
                     trigger,
                     impulse: p.impulse,
+                    frame: p.frame,
                     due: None,
                 }),
             }
@@ -131,7 +134,7 @@ impl Schedule {
         }
         self.armed.retain(|a| match a.due {
             Some(due) if due < end => {
-                add(a.impulse);
+                add(a.frame.to_world(a.impulse, heading));
                 false
             }
             _ => true,
@@ -161,14 +164,14 @@ mod tests {
     fn pushes_land_in_the_cycle_covering_their_time() {
         let mut s = Schedule::new(scenario());
         let t = 0.01;
-        assert_eq!(s.take_push(0.49, t), None);
+        assert_eq!(s.take_push(0.49, t, 0.0), None);
         // Both pushes in [0.50, 0.51) are summed.
-        assert_eq!(s.take_push(0.50, t), Some([1.0, 2.0, 0.0]));
-        assert_eq!(s.take_push(0.51, t), None);
-        assert_eq!(s.take_push(0.52, t), Some([0.0, 0.0, 3.0]));
+        assert_eq!(s.take_push(0.50, t, 0.0), Some([1.0, 2.0, 0.0]));
+        assert_eq!(s.take_push(0.51, t, 0.0), None);
+        assert_eq!(s.take_push(0.52, t, 0.0), Some([0.0, 0.0, 3.0]));
         s.request_push([0.0, -1.0, 0.0]);
-        assert_eq!(s.take_push(0.53, t), Some([0.0, -1.0, 0.0]));
-        assert_eq!(s.take_push(0.54, t), None);
+        assert_eq!(s.take_push(0.53, t, 0.0), Some([0.0, -1.0, 0.0]));
+        assert_eq!(s.take_push(0.54, t, 0.0), None);
     }
 
     #[test]
@@ -187,16 +190,20 @@ mod tests {
         s.touchdown(0.9, 1);
         assert!((s.mean_step_duration().unwrap() - 0.3).abs() < 1e-12);
         assert_eq!(
-            s.take_push(1.0, dt),
+            s.take_push(1.0, dt, 0.0),
             None,
             "armed at 1.0, no touch-down yet"
         );
         s.touchdown(1.2, 0);
         // T̄ = (0.3 + 0.3) / 2: due at 1.2 + 0.5 · 0.3 = 1.35.
-        assert_eq!(s.take_push(1.33, dt), None);
-        assert_eq!(s.take_push(1.34, dt), None, "[1.34, 1.35) ends before 1.35");
-        assert_eq!(s.take_push(1.35, dt), Some([0.0, 2.0, 0.0]));
-        assert_eq!(s.take_push(1.36, dt), None, "applied once");
+        assert_eq!(s.take_push(1.33, dt, 0.0), None);
+        assert_eq!(
+            s.take_push(1.34, dt, 0.0),
+            None,
+            "[1.34, 1.35) ends before 1.35"
+        );
+        assert_eq!(s.take_push(1.35, dt, 0.0), Some([0.0, 2.0, 0.0]));
+        assert_eq!(s.take_push(1.36, dt, 0.0), None, "applied once");
     }
 
     #[test]
@@ -207,7 +214,7 @@ mod tests {
         )
         .unwrap();
         let mut s = Schedule::new(sc);
-        assert_eq!(s.take_push(0.0, 0.01), None);
+        assert_eq!(s.take_push(0.0, 0.01, 0.0), None);
         // A right touch-down before two durations are known does not trigger.
         s.touchdown(0.2, 1);
         s.touchdown(0.4, 0);
@@ -215,8 +222,8 @@ mod tests {
         // Now known: (0.6 − 0.2) / 2 = 0.2; the right foot landed at 0.6.
         s.touchdown(0.8, 0);
         // The left touch-down at 0.8 must not re-time it: due 0.6 + 0.06.
-        assert_eq!(s.take_push(0.65, 0.01), None);
-        assert_eq!(s.take_push(0.66, 0.01), Some([1.0, 0.0, 0.0]));
+        assert_eq!(s.take_push(0.65, 0.01, 0.0), None);
+        assert_eq!(s.take_push(0.66, 0.01, 0.0), Some([1.0, 0.0, 0.0]));
     }
 
     #[test]
@@ -229,5 +236,20 @@ mod tests {
         assert_eq!(s.command(4.9), [0.0, 0.2, 0.0]);
         // A later scenario segment takes over again.
         assert_eq!(s.command(5.0), [0.0, 0.0, 0.3]);
+    }
+
+    #[test]
+    fn a_heading_frame_push_is_turned_into_w() {
+        let sc = Scenario::parse(
+            "h.toml",
+            "duration = 10\n[[push]]\nat = 0.5\nimpulse = [2, 0, 0]\nframe = \"heading\"\n",
+        )
+        .unwrap();
+        let mut s = Schedule::new(sc);
+        let j = s
+            .take_push(0.5, 0.01, -std::f64::consts::FRAC_PI_2)
+            .unwrap();
+        // Facing −y: from behind is along −y in W.
+        assert!(j[0].abs() < 1e-12 && (j[1] + 2.0).abs() < 1e-12, "{j:?}");
     }
 }
