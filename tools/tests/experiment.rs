@@ -68,7 +68,8 @@ fn a_one_cell_push_map_bisects_real_runs() {
     assert!((cell["max_dv"].as_f64().unwrap() - best).abs() < 1e-12);
     for t in trials {
         // Applied after the settle, at the phase of a step (< 1 s later),
-        // as a momentum change m · Δv towards −y (within 1 %).
+        // as a momentum change m · Δv (within 1 %) to the robot's right: −y
+        // turned by the heading the robot has reached (within 0.3 rad).
         let at = t["push_at"].as_f64().unwrap();
         assert!((SETTLE..SETTLE + 1.0).contains(&at), "push at {at}");
         let p: Vec<f64> = t["momentum_change"]
@@ -78,8 +79,9 @@ fn a_one_cell_push_map_bisects_real_runs() {
             .map(|x| x.as_f64().unwrap())
             .collect();
         let j = MASS * dv(t);
+        let off_right = p[0].atan2(-p[1]);
         assert!(
-            (p[1] + j).abs() < 0.01 * j && p[0].abs() < 0.01 * j,
+            (p[0].hypot(p[1]) - j).abs() < 0.01 * j && off_right.abs() < 0.3,
             "{p:?} vs {j}"
         );
     }

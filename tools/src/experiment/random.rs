@@ -1,5 +1,5 @@
 //! `capstep experiment random-pushes`: N pushes of random direction (uniform
-//! in [0°, 360°) in W), phase (uniform in [0, 1) of the left-support step)
+//! in [0°, 360°) in the heading frame), phase (uniform in [0, 1) of the left-support step)
 //! and magnitude (Δv uniform in [0, max-dv]), drawn from a seeded StdRng;
 //! each a real lockstep run (see [`super::trial`]); the success rate.
 

@@ -24,8 +24,8 @@ pub const SETTLE: f64 = 5.0;
 /// ≥ 4 s to recover.
 pub const DURATION: f64 = 10.0;
 
-/// A push direction in the world frame W (x forward, y left); the robot
-/// starts facing +x and keeps its heading within a few degrees.
+/// A push direction in the robot's heading frame at the push (x forward
+/// along the trunk's heading, y left), whichever way the robot has turned.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Direction {
     pub name: &'static str,
@@ -88,7 +88,7 @@ pub const GAITS: [Gait; 2] = [
     },
 ];
 
-/// One trial: gait, push direction (deg in W), phase of the step in [0, 1),
+/// One trial: gait, push direction (deg in the heading frame), phase of the step in [0, 1),
 /// velocity change Δv (m/s).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct TrialSpec {
@@ -99,7 +99,8 @@ pub struct TrialSpec {
 }
 
 impl TrialSpec {
-    /// The impulse J = m · Δv · (cos θ, sin θ, 0), N·s in W, for total mass `mass` (kg).
+    /// The impulse J = m · Δv · (cos θ, sin θ, 0), N·s in the heading frame,
+    /// for total mass `mass` (kg).
     pub fn impulse(&self, mass: f64) -> [f64; 3] {
         let (s, c) = self.deg.to_radians().sin_cos();
         let j = mass * self.dv;
@@ -114,7 +115,7 @@ impl TrialSpec {
             "description = \"push trial: dv {dv} m/s at {deg} deg, phase {phase}\"\n\
              duration = {DURATION:?}\n\n\
              [[velocity]]\nat = 0.0\nv = [{vx:?}, {vy:?}, {vt:?}]\n\n\
-             [[push]]\nat = {SETTLE:?}\nimpulse = [{jx:?}, {jy:?}, {jz:?}]\n\
+             [[push]]\nat = {SETTLE:?}\nimpulse = [{jx:?}, {jy:?}, {jz:?}]\nframe = \"heading\"\n\
              phase = {phase:?}\nsupport = \"left\"\n",
             dv = self.dv,
             deg = self.deg,
