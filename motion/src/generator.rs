@@ -238,7 +238,7 @@ impl MotionCore {
                     m[0] -= self.bias[0];
                     m[2] -= l * self.bias[1];
                 }
-                let xi = self.params.xi;
+                let xi = blend_per_cycle(self.params.xi, dt);
                 for (c, m) in self.c.iter_mut().zip(m) {
                     *c = (1.0 - xi) * *c + xi * m;
                 }
@@ -365,4 +365,38 @@ fn plan_is_finite(p: &StepPlan) -> bool {
     p.z.iter().chain(p.f.iter()).all(|v| v.is_finite())
         && p.t_step.is_finite()
         && p.f_theta.is_finite()
+}
+
+/// The period ξ of eq. (25) is given for, s: one cycle at 100 Hz.
+pub const XI_PERIOD: f64 = 0.01;
+
+/// ξ for a cycle of `dt` s: the blend that pulls the pendulum towards the
+/// measurement as fast per second as ξ does per [`XI_PERIOD`],
+/// 1 − (1 − ξ)^(dt / XI_PERIOD). At 100 Hz it is ξ itself.
+pub fn blend_per_cycle(xi: f64, dt: f64) -> f64 {
+    if (dt - XI_PERIOD).abs() < 1e-12 {
+        xi
+    } else {
+        1.0 - (1.0 - xi).powf(dt / XI_PERIOD)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{blend_per_cycle, XI_PERIOD};
+
+    #[test]
+    fn the_blend_pulls_as_fast_per_second_at_any_rate() {
+        assert_eq!(blend_per_cycle(0.1, XI_PERIOD), 0.1);
+        for (dt, n) in [(0.001, 10), (0.002, 5), (0.005, 2)] {
+            let xi = blend_per_cycle(0.1, dt);
+            // n cycles of dt leave the same share of the old state as one
+            // cycle of XI_PERIOD: (1 − ξ_dt)^n = 1 − ξ.
+            let left = (1.0 - xi).powi(n);
+            assert!((left - 0.9).abs() < 1e-12, "dt {dt}: {left}");
+            assert!(xi < 0.1);
+        }
+        assert_eq!(blend_per_cycle(0.0, 0.001), 0.0);
+        assert_eq!(blend_per_cycle(1.0, 0.001), 1.0);
+    }
 }

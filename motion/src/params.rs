@@ -8,8 +8,10 @@ use serde::{Deserialize, Serialize};
 pub struct MotionParams {
     /// Height of the CoM reference point (between the hips) above the sole, m.
     pub com_height: f64,
-    /// Blend of the measured CoM state into the motion pendulum, eq. (25):
-    /// 0 = open loop (the paper's inner loop), 1 = follow the measurement.
+    /// Blend of the measured CoM state into the motion pendulum, eq. (25),
+    /// per 10 ms (one cycle at 100 Hz; other rates blend as fast per second,
+    /// see `generator::blend_per_cycle`): 0 = open loop (the paper's inner
+    /// loop), 1 = follow the measurement.
     pub xi: f64,
     /// Run the paper's inner loop: the motion feeds its own pendulum state to
     /// the balance law (run in-process) and ignores the estimator and the
