@@ -11,6 +11,8 @@ use capstep_interfaces::bus::{
 };
 use capstep_interfaces::{exit, Message, TOPICS};
 
+use crate::logger::exact;
+
 #[derive(clap::Args)]
 pub struct EchoArgs {
     /// Topic to print: sensors, command, push, state, step_plan, joint_targets,
@@ -73,10 +75,14 @@ impl TopicVisitor for Echo<'_> {
             .and_then(|t| Instant::now().checked_add(t));
         let mut out = std::io::stdout().lock();
         let mut printed = 0u64;
+        let mut line = Vec::new();
         loop {
             while let Some(msg) = sub.try_recv()? {
-                let line = serde_json::to_string(&msg).context("encode message as JSON")?;
-                if let Err(e) = writeln!(out, "{line}").and_then(|()| out.flush()) {
+                // The log's encoding: a NaN or ±∞ is `<field>!` with its exact
+                // string (serde_json alone would print null).
+                exact::to_json(&msg, &mut line).context("encode message as JSON")?;
+                line.push(b'\n');
+                if let Err(e) = out.write_all(&line).and_then(|()| out.flush()) {
                     if e.kind() == std::io::ErrorKind::BrokenPipe {
                         return Ok(ExitCode::SUCCESS); // e.g. `capstep echo state | head`
                     }
