@@ -3,9 +3,10 @@
 //! so the simulator, tests and replay all grade a run the same way.
 //!
 //! - A **footstep** is a foot touching down (a normal force under its sole,
-//!   after at least `min_air` cycles in the air and a rise of `min_lift`). Its vector is the landing sole's position
-//!   relative to the other sole, in that sole's heading frame; its step time
-//!   is the time since the previous touch-down.
+//!   after at least `min_air` cycles in the air and a rise of `min_lift`).
+//!   Its vector is the landing sole's position relative to the other sole,
+//!   in that sole's heading frame; its step time is the time since the
+//!   previous touch-down.
 //! - A **velocity segment** starts whenever the commanded V changes. Its
 //!   achieved velocity is the mean CoM velocity in the trunk's heading frame
 //!   and the mean heading rate, skipping the segment's first `settle` seconds.
