@@ -196,6 +196,16 @@ impl PendulumWorld {
         }
     }
 
+    /// Mean CoM velocity in W over the last `n` steps (an even `n` spans
+    /// whole gait cycles), m/s: the displacement between the exchanges that
+    /// bound them over their summed durations. `None` before `n + 1` steps.
+    pub fn mean_velocity(&self, n: usize) -> Option<[f64; 2]> {
+        let r = &self.steps[self.steps.len().checked_sub(n + 1)?..];
+        let (a, b) = (r[0].com_at_exchange(), r[n].com_at_exchange());
+        let t: f64 = r[1..].iter().map(|s| s.duration).sum();
+        Some([(b[0] - a[0]) / t, (b[1] - a[1]) / t])
+    }
+
     /// Ticks until `n` more steps are complete or the walker falls.
     pub fn run_steps(&mut self, v: [f64; 3], n: usize) -> Tick {
         let target = self.steps.len() + n;

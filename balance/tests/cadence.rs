@@ -65,10 +65,7 @@ fn nominal_steps_keep_the_commanded_velocity() {
         );
         assert_eq!(w.run_steps([0.0; 3], 4), Tick::Walking);
         assert_eq!(w.run_steps(v, 60), Tick::Walking);
-        let r = &w.steps[w.steps.len() - 21..];
-        let (a, b) = (r[0].com_at_exchange(), r[20].com_at_exchange());
-        let t: f64 = r[1..].iter().map(|s| s.duration).sum();
-        let m = [(b[0] - a[0]) / t, (b[1] - a[1]) / t];
+        let m = w.mean_velocity(20).unwrap();
         for i in 0..2 {
             assert!((m[i] - v[i]).abs() < 0.005, "V {v:?}: mean {m:?}");
         }

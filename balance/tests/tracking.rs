@@ -10,10 +10,7 @@ fn mean_velocity(p: &Params, v: [f64; 3]) -> [f64; 2] {
     assert_eq!(w.run_steps([0.0; 3], 4), Tick::Walking);
     assert_eq!(w.run_steps(v, 60), Tick::Walking);
     // the last 20 steps (an even number: one gait period is two steps)
-    let r = &w.steps[w.steps.len() - 21..];
-    let (a, b) = (r[0].com_at_exchange(), r[20].com_at_exchange());
-    let t: f64 = r[1..].iter().map(|s| s.duration).sum();
-    [(b[0] - a[0]) / t, (b[1] - a[1]) / t]
+    w.mean_velocity(20).unwrap()
 }
 
 #[test]
