@@ -3,19 +3,13 @@
 //! stop on duration, early death, SIGTERM, SIGKILL after the grace period,
 //! grandchildren); a real run of the simulator; nothing left behind.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
-const EXE: &str = env!("CARGO_BIN_EXE_capstep");
+mod common;
 
-/// A fresh directory for one test.
-fn dir(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("capstep-launch-{tag}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
+use common::{dir, EXE};
 
 /// A unique instance name.
 fn instance(tag: &str) -> String {
@@ -619,15 +613,9 @@ fn the_repository_launch_file_runs_the_whole_pipeline_with_a_log() {
         names,
         ["estimator", "balance", "motion", "logger", "simulator"]
     );
+    // Stopped by SIGTERM, each exits cleanly, and none is left behind.
+    common::assert_layers_stopped_cleanly(&rep);
     for p in rep["processes"].as_array().unwrap() {
-        if p["name"] != "simulator" {
-            // Stopped by SIGTERM, each exits cleanly.
-            assert_eq!(
-                (p["stopped_by_launcher"].as_bool(), p["code"].as_i64()),
-                (Some(true), Some(0)),
-                "{p}"
-            );
-        }
         assert!(!alive(p["pid"].as_u64().unwrap() as u32), "{p}");
     }
     assert!(

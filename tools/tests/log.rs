@@ -249,15 +249,7 @@ fn sensor_faults_are_logged_bit_exactly_held_by_the_layers_and_verified_by_repla
     assert_eq!(rep["outcome"], "completed", "{rep}");
     assert_eq!(rep["log"]["dropped"], 0, "{rep}");
     // Every layer kept running until the launcher stopped it.
-    for p in rep["processes"].as_array().unwrap() {
-        if p["name"] != "simulator" {
-            assert_eq!(
-                (p["stopped_by_launcher"].as_bool(), p["code"].as_i64()),
-                (Some(true), Some(0)),
-                "{p}"
-            );
-        }
-    }
+    common::assert_layers_stopped_cleanly(&rep);
     // Each layer said it held (rate-limited warnings on stderr).
     assert!(se.contains("holding the last state"), "{se}");
     assert!(se.contains("NaN or infinite input"), "{se}");

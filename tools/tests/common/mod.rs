@@ -1,6 +1,7 @@
-//! Shared by the log and replay tests: a real lockstep run of the pipeline
-//! (logger, estimator, balance, motion, simulator as separate `capstep node`
-//! processes) that writes an MCAP log, and helpers for child processes.
+//! Shared by the pipeline tests (log, replay, launch, faults, swap): a real
+//! lockstep run of the pipeline (logger, estimator, balance, motion,
+//! simulator as separate `capstep node` processes) that writes an MCAP log,
+//! and helpers for child processes and launch reports.
 #![allow(dead_code)]
 
 use std::io::{BufRead, BufReader};
@@ -16,9 +17,23 @@ pub const EXE: &str = env!("CARGO_BIN_EXE_capstep");
 /// recorded params matter for --verify).
 pub const BALANCE_PARAMS: &str = r#"{"alpha":0.055}"#;
 
+/// Every process of a launch report but the simulator (which ends the run)
+/// was stopped by the launcher and exited with 0.
+pub fn assert_layers_stopped_cleanly(rep: &Value) {
+    for p in rep["processes"].as_array().unwrap() {
+        if p["name"] != "simulator" {
+            assert_eq!(
+                (p["stopped_by_launcher"].as_bool(), p["code"].as_i64()),
+                (Some(true), Some(0)),
+                "{p}"
+            );
+        }
+    }
+}
+
 /// A fresh directory for one test.
 pub fn dir(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("capstep-log-{tag}-{}", std::process::id()));
+    let d = std::env::temp_dir().join(format!("capstep-test-{tag}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
     d
