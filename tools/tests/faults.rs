@@ -83,7 +83,7 @@ fn each_layer_killed_in_turn_is_restarted_and_the_run_goes_on() {
     let launch_file = restarting_launch_file(&d);
     let launcher = common::spawn_lockstep_launch(Some(&launch_file), &inst, scenario, &log, &rep);
     let mut killed = Vec::new();
-    let mut k = 200;
+    let mut k = common::cycles_in(2.0);
     for layer in ["motion", "estimator", "balance"] {
         let s = wait(&inst, "the run goes on", |s| {
             s["sim"]["k"].as_u64() >= Some(k)
@@ -97,8 +97,8 @@ fn each_layer_killed_in_turn_is_restarted_and_the_run_goes_on() {
         killed.push(pid);
         let s = wait(&inst, "restarted", |s| current(s, layer).1 == 1);
         assert_ne!(current(&s, layer).0, pid);
-        k = s["sim"]["k"].as_u64().unwrap() + 150;
-        assert!(k < 1900, "the run ended too soon: {s}");
+        k = s["sim"]["k"].as_u64().unwrap() + common::cycles_in(1.5);
+        assert!(k < common::cycles_in(19.0), "the run ended too soon: {s}");
     }
     let out = launcher.wait_with_output().unwrap();
     let err = String::from_utf8_lossy(&out.stderr);
@@ -112,9 +112,10 @@ fn each_layer_killed_in_turn_is_restarted_and_the_run_goes_on() {
     assert_eq!(r["outcome"], "completed", "{err}");
     // Lockstep: the simulator waited for the restarted motion layer; no
     // cycle went without targets.
-    assert_eq!(r["cycles"], 2000);
+    let n = common::cycles_in(20.0);
+    assert_eq!(r["cycles"], n);
     assert_eq!(r["missed_deadlines"], 0);
-    assert_eq!(r["latency_us"]["samples"], 2000, "{r}");
+    assert_eq!(r["latency_us"]["samples"], n, "{r}");
     // A restarted motion layer takes over from the last MotionState: the
     // robot keeps walking through its restart.
     let restarts = r["restarts"].as_array().unwrap();
@@ -137,7 +138,7 @@ fn each_layer_killed_in_turn_is_restarted_and_the_run_goes_on() {
     );
     // The log kept recording through the restarts, and marks each gap with
     // the launcher's events: EXITED (1) then RESTARTED (2), per layer.
-    assert!(r["log"]["cycles"].as_u64() == Some(2001), "{r}");
+    assert!(r["log"]["cycles"].as_u64() == Some(n + 1), "{r}");
     let script = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/swap_continuity.py");
     if let Ok(o) = Command::new("python3").arg(script).arg(&log).output() {
         if o.status.success() {

@@ -595,13 +595,14 @@ fn the_repository_launch_file_runs_the_whole_pipeline_with_a_log() {
     assert!(matches!(out.status.code(), Some(0 | 1)), "{se}");
     let rep = report(&r);
     assert_eq!(rep["outcome"], "completed", "{se}");
-    assert_eq!(rep["cycles"], 100);
+    let n = common::cycles_in(1.0);
+    assert_eq!(rep["cycles"], n);
     assert_eq!(rep["missed_deadlines"], 0);
     // Every controller cycle came back: the latency has one sample per cycle.
-    assert_eq!(rep["latency_us"]["samples"], 100, "{rep}");
-    // The log: every topic of every cycle (k = 0..=100, 10 topics), nothing dropped.
-    assert_eq!(rep["log"]["cycles"], 101, "{rep}");
-    assert_eq!(rep["log"]["messages"], 1010, "{rep}");
+    assert_eq!(rep["latency_us"]["samples"], n, "{rep}");
+    // The log: every topic of every cycle (k = 0..=n, 10 topics), nothing dropped.
+    assert_eq!(rep["log"]["cycles"], n + 1, "{rep}");
+    assert_eq!(rep["log"]["messages"], 10 * (n + 1), "{rep}");
     assert_eq!(rep["log"]["dropped"], 0, "{rep}");
     let names: Vec<_> = rep["processes"]
         .as_array()

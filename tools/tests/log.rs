@@ -178,6 +178,8 @@ fn injected() -> Vec<(u64, String, String)> {
     };
     let arr =
         |name: &str, n: usize| -> Vec<String> { (0..n).map(|i| format!("{name}[{i}]")).collect() };
+    // The cycles of a fault `at` s lasting `n` cycles.
+    let at = |t: f64, n: u64| common::cycles_in(t)..common::cycles_in(t) + n;
     let mut all = Vec::new();
     let mut add = |ks: std::ops::Range<u64>, fields: Vec<String>, bits: &str| {
         for k in ks {
@@ -186,9 +188,9 @@ fn injected() -> Vec<(u64, String, String)> {
             }
         }
     };
-    add(100..103, legs("q"), "7ff8000000000000");
+    add(at(1.0, 3), legs("q"), "7ff8000000000000");
     add(
-        130..132,
+        at(1.3, 2),
         [arr("imu_orientation", 4), arr("gyro", 3)].concat(),
         "fff8000000000001",
     );
@@ -201,13 +203,13 @@ fn injected() -> Vec<(u64, String, String)> {
         arr("foot_force", 2),
     ]
     .concat();
-    add(160..162, every, "7ff0000000000000");
+    add(at(1.6, 2), every, "7ff0000000000000");
     add(
-        190..192,
+        at(1.9, 2),
         [arr("accel", 3), arr("foot_force", 2)].concat(),
         "fff0000000000000",
     );
-    add(220..221, legs("qd"), "8000000000000000");
+    add(at(2.2, 1), legs("qd"), "8000000000000000");
     all.sort();
     all
 }
@@ -284,7 +286,7 @@ fn sensor_faults_are_logged_bit_exactly_held_by_the_layers_and_verified_by_repla
     let want = injected();
     let mut got: Vec<_> = sensors
         .into_iter()
-        .filter(|(k, _, bits)| bits != "8000000000000000" || *k == 220)
+        .filter(|(k, _, bits)| bits != "8000000000000000" || *k == common::cycles_in(2.2))
         .collect();
     got.sort();
     assert_eq!(got, want);

@@ -7,6 +7,8 @@ use std::process::Command;
 
 use serde_json::Value;
 
+mod common;
+
 fn repo() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
 }
@@ -73,7 +75,7 @@ fn walks_on_the_spot_and_absorbs_a_push() {
     );
     assert_eq!(code, 0, "{r:#}");
     assert_eq!(r["fell"], Value::Bool(false), "{r:#}");
-    assert_eq!(r["cycles"], 800);
+    assert_eq!(r["cycles"], common::cycles_in(8.0));
     assert_eq!(r["missed_deadlines"], 0);
     // Walking: footsteps every 0.2-0.5 s.
     let steps = r["steps"].as_u64().unwrap();
@@ -149,8 +151,9 @@ fn lockstep_waits_for_a_slow_logger_and_loses_nothing() {
     );
     let _ = std::fs::remove_file(&log);
     assert!(matches!(code, 0 | 1), "{r:#}");
-    // k = 0..=800, 10 topics, every message recorded.
-    assert_eq!(r["log"]["cycles"], 801, "{r:#}");
-    assert_eq!(r["log"]["messages"], 8010, "{r:#}");
+    // k = 0..=n, 10 topics, every message recorded.
+    let n = common::cycles_in(8.0);
+    assert_eq!(r["log"]["cycles"], n + 1, "{r:#}");
+    assert_eq!(r["log"]["messages"], 10 * (n + 1), "{r:#}");
     assert_eq!(r["log"]["dropped"], 0, "{r:#}");
 }

@@ -82,7 +82,7 @@ fn three_swaps_while_walking_with_pushes_and_three_refused() {
     let rep = d.join("report.json");
     let scenario = concat!(env!("CARGO_MANIFEST_DIR"), "/../scenarios/swap-pushes.toml");
     let launcher = common::spawn_lockstep_launch(None, &inst, scenario, &log, &rep);
-    let s = wait_cycle(&inst, 200);
+    let s = wait_cycle(&inst, common::cycles_in(2.0));
     let motion_pid = |s: &Value| {
         s["processes"]
             .as_array()
@@ -104,7 +104,7 @@ fn three_swaps_while_walking_with_pushes_and_three_refused() {
         pid = new;
         // Space the swaps out by a step or two of walking.
         let k = s["sim"]["k"].as_u64().unwrap();
-        wait_cycle(&inst, k + 50);
+        wait_cycle(&inst, k + common::cycles_in(0.5));
     }
     // Refused: the old process keeps running each time.
     let refused: [(&[&str], &str); 3] = [
@@ -129,7 +129,7 @@ fn three_swaps_while_walking_with_pushes_and_three_refused() {
         let s = status(&inst).unwrap();
         assert_eq!(motion_pid(&s), pid, "{args:?}");
         assert!(
-            s["sim"]["k"].as_u64() < Some(1900),
+            s["sim"]["k"].as_u64() < Some(common::cycles_in(19.0)),
             "the run ended too soon: {s}"
         );
     }
@@ -139,7 +139,7 @@ fn three_swaps_while_walking_with_pushes_and_three_refused() {
     let r: Value = serde_json::from_str(&std::fs::read_to_string(&rep).unwrap()).unwrap();
     assert_eq!(r["outcome"], "completed", "{err}");
     assert_eq!(r["fell"], false);
-    assert_eq!(r["cycles"], 2000);
+    assert_eq!(r["cycles"], common::cycles_in(20.0));
     assert_eq!(r["swaps"], 3, "{r}");
     let swaps = r["swap_log"].as_array().unwrap();
     // The missing program is refused before anything starts: no record.

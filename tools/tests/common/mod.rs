@@ -31,6 +31,19 @@ pub fn assert_layers_stopped_cleanly(rep: &Value) {
     }
 }
 
+/// The control rate of the repository's launch file, Hz. Tests that run it
+/// count their cycles from this, not from a literal rate.
+pub fn control_hz() -> f64 {
+    let f = concat!(env!("CARGO_MANIFEST_DIR"), "/../launch.toml");
+    let t: toml::Table = std::fs::read_to_string(f).unwrap().parse().unwrap();
+    t["control_hz"].as_float().expect("launch.toml: control_hz")
+}
+
+/// Cycles in `seconds` at the repository launch file's control rate.
+pub fn cycles_in(seconds: f64) -> u64 {
+    (seconds * control_hz()).round() as u64
+}
+
 /// A fresh directory for one test.
 pub fn dir(tag: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("capstep-test-{tag}-{}", std::process::id()));
