@@ -219,6 +219,23 @@ fn plan_puts_the_simulator_last_with_the_node_flags() {
 }
 
 #[test]
+fn real_time_keys_apply_in_realtime_mode_only() {
+    let c = parse("[process.estimator]\npriority = 80\ncpus = [1]\nmlock = true\n").unwrap();
+    let est = |mode| {
+        let s = RunSettings { mode, ..settings() };
+        let p = plan(&c, &s, Path::new("/x/capstep")).unwrap();
+        p.into_iter().find(|q| q.name == "estimator").unwrap()
+    };
+    let rt = est(Mode::Realtime);
+    assert_eq!(rt.rt.priority, Some(80));
+    assert_eq!(rt.rt.cpus, Some(vec![1]));
+    assert!(rt.env.contains_key(super::rt::MLOCK_ENV));
+    let ls = est(Mode::Lockstep);
+    assert!(ls.rt.is_empty(), "{:?}", ls.rt);
+    assert!(!ls.env.contains_key(super::rt::MLOCK_ENV));
+}
+
+#[test]
 fn nodes_get_only_the_flags_they_accept() {
     let c = parse(
         "[process.estimator.params]\nvelocity_window = 4\n\

@@ -113,7 +113,13 @@ fn plan_one(
     if let Some(j) = &params {
         env.insert("CAPSTEP_PARAMS_JSON".to_owned(), j.clone());
     }
-    env.extend(p.rt.env());
+    // Real-time keys serve deadlines: a lockstep run has none, and SCHED_FIFO
+    // processes stepping as fast as they can would starve their CPU.
+    let rt = match run.mode {
+        Mode::Realtime => p.rt.clone(),
+        Mode::Lockstep => super::rt::RtSpec::default(),
+    };
+    env.extend(rt.env());
     env.extend(p.env.iter().map(|(k, v)| (k.clone(), v.clone())));
 
     if p.program.is_none() && !run.nodes.is_empty() && !run.nodes.contains(&p.name) {
@@ -207,7 +213,7 @@ fn plan_one(
         env,
         is_node,
         wait_ready: p.name != SIMULATOR && p.wait_ready.unwrap_or(is_node),
-        rt: p.rt.clone(),
+        rt,
     })
 }
 
