@@ -1,6 +1,9 @@
 //! `capstep bus-probe`: end-to-end checks of the bus between real processes
 //! (used by `tools/tests/bus.rs`). `publish` sends one deterministic sample of
-//! every type ([`ProbeSamples`]); `receive` prints everything that arrives.
+//! every type ([`ProbeSamples`]); `receive` prints everything that arrives;
+//! `ring` measures the floor of the bus (see [`ring`]).
+
+mod ring;
 
 use std::io::{Read, Write};
 use std::process::ExitCode;
@@ -46,6 +49,12 @@ pub enum ProbeCmd {
         #[arg(long, value_parser = parse_seconds, default_value = "0")]
         linger: Duration,
     },
+    /// The floor of the bus: a ring of processes passes one message around
+    /// at a fixed rate with no compute; prints the round-trip percentiles.
+    Ring(ring::RingArgs),
+    /// One relay of a `ring` (started by it).
+    #[command(hide = true)]
+    RingRelay(ring::RelayArgs),
 }
 
 pub fn run(cmd: ProbeCmd) -> anyhow::Result<ExitCode> {
@@ -61,6 +70,8 @@ pub fn run(cmd: ProbeCmd) -> anyhow::Result<ExitCode> {
             timeout,
             linger,
         } => receive(&instance, count, timeout, linger),
+        ProbeCmd::Ring(args) => ring::ring(args),
+        ProbeCmd::RingRelay(args) => ring::relay(args),
     }
 }
 

@@ -60,7 +60,7 @@ enum Cmd {
     Experiment(experiment::ExperimentCmd),
     /// Measure the process pipeline: realtime latency and CPU, or lockstep speed (--speed).
     Bench(bench::BenchArgs),
-    /// End-to-end probes of the bus (for tests).
+    /// End-to-end probes of the bus (for tests), and its floor latency (`bus-probe ring`).
     #[command(subcommand, hide = true)]
     BusProbe(bus_probe::ProbeCmd),
 }

@@ -132,7 +132,7 @@ fn prepared(args: &BenchArgs, hz: Option<f64>) -> anyhow::Result<LaunchConfig> {
 }
 
 /// `/proc/loadavg`'s 1-minute figure: how busy the shared machine was.
-fn load_average() -> Option<f64> {
+pub fn load_average() -> Option<f64> {
     std::fs::read_to_string("/proc/loadavg")
         .ok()?
         .split_whitespace()

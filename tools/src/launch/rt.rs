@@ -122,6 +122,12 @@ pub fn policy_of(pid: u32) -> Option<(i32, i32)> {
 /// future pages. A refusal is returned as a warning; the process goes on.
 pub fn mlock_from_env() -> Option<String> {
     std::env::var_os(MLOCK_ENV).filter(|v| v == "1")?;
+    mlock_all()
+}
+
+/// Locks all present and future pages of this process (`mlockall`); a
+/// refusal is returned as a warning.
+pub fn mlock_all() -> Option<String> {
     // SAFETY: mlockall has no memory-safety preconditions.
     let r = unsafe { libc::mlockall(libc::MCL_CURRENT | libc::MCL_FUTURE) };
     (r != 0).then(|| {
