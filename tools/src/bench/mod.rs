@@ -55,8 +55,9 @@ pub struct BenchArgs {
     pub repeat: usize,
     /// SCHED_FIFO falling along the chain (estimator 80 > balance 75 >
     /// motion 70 > simulator 60), every node on the last CPU, mlockall (overrides the
-    /// launch file's real-time keys; --speed: the bare simulator too).
-    #[arg(long)]
+    /// launch file's real-time keys). Realtime only: --speed runs lockstep,
+    /// where real-time keys do not apply.
+    #[arg(long, conflicts_with = "speed")]
     pub rt: bool,
     /// Bus instance [default: bench-<pid>].
     #[arg(long, value_name = "NAME")]

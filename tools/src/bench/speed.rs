@@ -99,16 +99,9 @@ fn bare_run(
     if let Some(j) = &sim_params {
         bare.arg("--params-json").arg(j);
     }
-    // The pipeline's simulator's real-time settings, for a fair comparison.
-    if let Some(rt) = sim.map(|p| &p.rt) {
-        bare.envs(rt.env());
-    }
+    // No real-time keys: the pipeline runs lockstep, where the launcher does
+    // not apply them either (a fair comparison).
     let mut child = bare.spawn()?;
-    if let Some(rt) = sim.map(|p| &p.rt) {
-        for w in crate::launch::rt::apply(rt, child.id()) {
-            eprintln!("capstep bench: bare simulator: {w}");
-        }
-    }
     let status = child.wait()?;
     if !status.success() {
         anyhow::bail!("the bare simulator failed ({status})");
