@@ -30,7 +30,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let mut layer = BalanceLayer::new(balance);
     let bus = Bus::open(&InstanceName::new(&args.instance)?, "balance")?;
     let state = bus.subscriber::<State>()?;
-    let command = bus.subscriber::<Command>()?;
+    let command = bus.polled_subscriber::<Command>()?; // read with each State
     let plan = bus.publisher::<StepPlan>()?;
     let ws = bus.waitset()?;
     let waiter = ws.waiter(&[&state])?;

@@ -117,7 +117,15 @@ impl Bus {
     /// what is published from now on, plus the last sample of each live
     /// publisher (history).
     pub fn subscriber<T: Message>(&self) -> Result<Subscriber<T>, BusError> {
-        Subscriber::new(&self.node, &self.instance)
+        Subscriber::new(&self.node, &self.instance, true)
+    }
+
+    /// A subscriber without a listener, for a topic the process only polls
+    /// (it waits on another one): the topic's publishers do not notify it,
+    /// which saves them a wake-up syscall per message. It cannot be attached
+    /// to a waiter ([`BusError::NotWakeable`]).
+    pub fn polled_subscriber<T: Message>(&self) -> Result<Subscriber<T>, BusError> {
+        Subscriber::new(&self.node, &self.instance, false)
     }
 
     /// A wait set to attach subscribers to; see [`WaitSet::waiter`].

@@ -97,8 +97,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let instance = InstanceName::new(&args.instance)?;
     let bus = Bus::open(&instance, "motion")?;
     let sensors = bus.subscriber::<Sensors>()?;
-    let command = bus.subscriber::<Command>()?;
-    let state = bus.subscriber::<State>()?;
+    // Polled, never waited on: their publishers need not wake this process.
+    let command = bus.polled_subscriber::<Command>()?;
+    let state = bus.polled_subscriber::<State>()?;
     let plan = bus.subscriber::<StepPlan>()?;
     let targets_pub = bus.publisher::<JointTargets>()?;
     let state_pub = bus.publisher::<MotionState>()?;
@@ -106,7 +107,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
 
     let handover_sub = bus.subscriber::<Handover>()?;
     let handover_pub = bus.publisher::<Handover>()?;
-    let log_ack = bus.subscriber::<LogAck>()?;
+    let log_ack = bus.polled_subscriber::<LogAck>()?;
     // A successor compares itself with the running process's outputs.
     let mut running_ports = None;
     let mut catch_up_from = None;

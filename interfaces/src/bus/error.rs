@@ -57,6 +57,12 @@ pub enum BusError {
         topic: &'static str,
         instance: String,
     },
+    /// A polled subscriber (no listener) was given to a waiter.
+    #[error("topic {topic:?} of instance {instance:?}: a polled subscriber cannot be waited on")]
+    NotWakeable {
+        topic: &'static str,
+        instance: String,
+    },
     /// Waiting for cycle `want`, a message of the later cycle `got` arrived: the
     /// cycle `want` was skipped by its publisher. The message of `got` is kept
     /// and is the next one the subscriber returns.

@@ -114,6 +114,7 @@ pub struct Publisher<T: Message> {
     port: IoxPublisher<ipc::Service, T, ()>,
     notifier: Notifier<ipc::Service>,
     service: PubSubFactory<ipc::Service, T, ()>,
+    events: EventFactory<ipc::Service>,
     instance: String,
 }
 
@@ -135,6 +136,7 @@ impl<T: Message> Publisher<T> {
                 .create()
                 .map_err(|e| port_error::<T>(i, "notifier", e))?,
             service,
+            events,
             instance: i.to_owned(),
         })
     }
@@ -183,13 +185,20 @@ impl<T: Message> Publisher<T> {
     pub fn subscriber_count(&self) -> usize {
         self.service.dynamic_config().number_of_subscribers()
     }
+
+    /// Listeners each publish notifies (the wakeable subscribers, in any
+    /// process).
+    pub fn listener_count(&self) -> usize {
+        self.events.dynamic_config().number_of_listeners()
+    }
 }
 
 /// Receives `T` from `capstep/<instance>/<T::TOPIC>`. Every received sample is
 /// copied out, so nothing stays borrowed from the publisher.
 pub struct Subscriber<T: Message> {
     port: IoxSubscriber<ipc::Service, T, ()>,
-    listener: Listener<ipc::Service>,
+    /// `None` for a polled subscriber ([`super::Bus::polled_subscriber`]).
+    listener: Option<Listener<ipc::Service>>,
     service: PubSubFactory<ipc::Service, T, ()>,
     /// A message taken from the port but not yet handed out (see
     /// [`BusError::CycleAhead`]).
@@ -198,24 +207,33 @@ pub struct Subscriber<T: Message> {
 }
 
 impl<T: Message> Subscriber<T> {
+    /// A subscriber with a listener when `wakeable`; without one, the topic's
+    /// publishers do not notify it and it cannot be waited on.
     pub(super) fn new(
         node: &Node<ipc::Service>,
         instance: &InstanceName,
+        wakeable: bool,
     ) -> Result<Self, BusError> {
         let o = TopicOptions::of(T::TOPIC);
         let service = pubsub::<T>(node, instance)?;
-        let events = event::<T>(node, instance)?;
         let i = instance.as_str();
+        let listener = if wakeable {
+            let events = event::<T>(node, instance)?;
+            let l = events
+                .listener_builder()
+                .create()
+                .map_err(|e| port_error::<T>(i, "listener", e))?;
+            Some(l)
+        } else {
+            None
+        };
         Ok(Self {
             port: service
                 .subscriber_builder()
                 .buffer_size(o.subscriber_buffer)
                 .create()
                 .map_err(|e| port_error::<T>(i, "subscriber", e))?,
-            listener: events
-                .listener_builder()
-                .create()
-                .map_err(|e| port_error::<T>(i, "listener", e))?,
+            listener,
             service,
             pending: Cell::new(None),
             instance: i.to_owned(),
@@ -287,16 +305,17 @@ impl<T: Message> Subscriber<T> {
 pub trait Wakeable {
     /// The topic, for error messages.
     fn topic(&self) -> &'static str;
-    /// The listener of the topic's event service.
+    /// The listener of the topic's event service; `None` for a polled
+    /// subscriber.
     #[doc(hidden)]
-    fn listener(&self) -> &Listener<ipc::Service>;
+    fn listener(&self) -> Option<&Listener<ipc::Service>>;
 }
 
 impl<T: Message> Wakeable for Subscriber<T> {
     fn topic(&self) -> &'static str {
         T::TOPIC
     }
-    fn listener(&self) -> &Listener<ipc::Service> {
-        &self.listener
+    fn listener(&self) -> Option<&Listener<ipc::Service>> {
+        self.listener.as_ref()
     }
 }

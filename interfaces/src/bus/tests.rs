@@ -115,6 +115,31 @@ fn waiting_on_a_subscriber_that_is_not_attached_is_an_error() {
 }
 
 #[test]
+fn a_polled_subscriber_receives_without_a_listener_and_cannot_be_waited_on() {
+    let bus = bus("polled");
+    let polled = bus.polled_subscriber::<Sensors>().unwrap();
+    let woken = bus.subscriber::<Sensors>().unwrap();
+    let publisher = bus.publisher::<Sensors>().unwrap();
+    assert_eq!(publisher.publish(&sensors(3)).unwrap(), 2);
+    assert_eq!(polled.try_recv().unwrap().map(|m| m.header.k), Some(3));
+    assert_eq!(woken.try_recv().unwrap().map(|m| m.header.k), Some(3));
+    let ws = bus.waitset().unwrap();
+    let err = ws.waiter(&[&woken, &polled]).err().unwrap();
+    assert!(
+        matches!(
+            err,
+            BusError::NotWakeable {
+                topic: "sensors",
+                ..
+            }
+        ),
+        "{err}"
+    );
+    // Only the wakeable subscriber's listener is on the topic's event service.
+    assert_eq!(publisher.listener_count(), 1);
+}
+
+#[test]
 fn latest_returns_the_newest_and_empties_the_queue() {
     let bus = bus("latest");
     let sub = bus.subscriber::<CommandRequest>().unwrap();

@@ -49,7 +49,10 @@ impl WaitSet {
     pub fn waiter<'a>(&'a self, subscribers: &[&'a dyn Wakeable]) -> Result<Waiter<'a>, BusError> {
         let mut attached = Vec::with_capacity(subscribers.len());
         for s in subscribers {
-            let listener = s.listener();
+            let listener = s.listener().ok_or_else(|| BusError::NotWakeable {
+                topic: s.topic(),
+                instance: self.instance.clone(),
+            })?;
             let guard = self.inner.attach_notification(listener).map_err(|e| {
                 wait_error(&self.instance, format!("attach {:?}: {e:?}", s.topic()))
             })?;
@@ -192,8 +195,8 @@ impl Waiter<'_> {
     }
 
     fn check_attached(&self, sub: &dyn Wakeable) -> Result<(), BusError> {
-        let id = sub.listener().id().value();
-        if self.attached.iter().any(|a| a.id == id) {
+        let id = sub.listener().map(|l| l.id().value());
+        if self.attached.iter().any(|a| Some(a.id) == id) {
             Ok(())
         } else {
             Err(BusError::NotAttached {

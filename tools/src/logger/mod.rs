@@ -18,6 +18,10 @@
 //! starts the simulator, so cycle 0 is logged too. On SIGINT/SIGTERM the
 //! logger drains what its subscribers still hold, then finalizes the file.
 
+/// Longest sleep between drains when no MotionState arrives: well within the
+/// 512 buffered samples of a topic even at 1 kHz.
+const POLL_EVERY: Duration = Duration::from_millis(50);
+
 pub mod exact;
 pub mod foxglove;
 pub mod meta;
@@ -167,22 +171,23 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     facts.load_files(args.launch_file.as_deref(), args.scenario.as_deref())?;
     let instance = InstanceName::new(&args.instance)?;
     let bus = Bus::open(&instance, "logger")?;
-    let sensors = bus.subscriber::<Sensors>()?;
-    let command = bus.subscriber::<Command>()?;
-    let push = bus.subscriber::<Push>()?;
-    let truth = bus.subscriber::<GroundTruth>()?;
-    let state = bus.subscriber::<State>()?;
-    let plan = bus.subscriber::<StepPlan>()?;
-    let targets = bus.subscriber::<JointTargets>()?;
+    // The logger wakes once per cycle, on MotionState (the cycle's last
+    // message), and drains every topic; the others are polled, so that the
+    // pipeline's publishers do not wake it ten times a cycle.
+    let sensors = bus.polled_subscriber::<Sensors>()?;
+    let command = bus.polled_subscriber::<Command>()?;
+    let push = bus.polled_subscriber::<Push>()?;
+    let truth = bus.polled_subscriber::<GroundTruth>()?;
+    let state = bus.polled_subscriber::<State>()?;
+    let plan = bus.polled_subscriber::<StepPlan>()?;
+    let targets = bus.polled_subscriber::<JointTargets>()?;
     let motion = bus.subscriber::<MotionState>()?;
-    let cmd_req = bus.subscriber::<CommandRequest>()?;
-    let push_req = bus.subscriber::<PushRequest>()?;
+    let cmd_req = bus.polled_subscriber::<CommandRequest>()?;
+    let push_req = bus.polled_subscriber::<PushRequest>()?;
     // Restarts and swaps, as the launcher saw them: they mark the gaps.
-    let events = bus.subscriber::<capstep_interfaces::ProcessEvent>()?;
+    let events = bus.polled_subscriber::<capstep_interfaces::ProcessEvent>()?;
     let ws = bus.waitset()?;
-    let waiter = ws.waiter(&[
-        &sensors, &command, &push, &truth, &state, &plan, &targets, &motion, &cmd_req, &push_req,
-    ])?;
+    let waiter = ws.waiter(&[&motion])?;
     let mut log = LogWriter::create(&args.log, &facts.records())?;
     let mut viewer = Viewer {
         robot: Robot::builtin(),
@@ -259,7 +264,12 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         if bus.should_stop() {
             break;
         }
-        let timeout = log.until_flush().max(Duration::from_millis(1));
+        // Without MotionState (no motion process, or one that does not
+        // publish it) the timeout drains the buffers in time.
+        let timeout = log
+            .until_flush()
+            .min(POLL_EVERY)
+            .max(Duration::from_millis(1));
         if waiter.wait(timeout)? == Wake::Stop {
             break;
         }
