@@ -6,6 +6,7 @@
 //! process shell is [`node`].
 
 pub mod config;
+pub mod estimate_error;
 pub mod evaluate;
 pub mod measure;
 pub mod node;

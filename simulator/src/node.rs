@@ -19,9 +19,10 @@ use capstep_interfaces::config::ConfigError;
 use capstep_interfaces::scenario::Scenario;
 use capstep_interfaces::{
     exit, Command, CommandRequest, GroundTruth, JointTargets, LogAck, Push, PushRequest, Sensors,
-    LOG_LAG,
+    State, LOG_LAG,
 };
 
+use crate::estimate_error::EstimateError;
 use crate::evaluate::Evaluator;
 use crate::report::{LatencyReport, PushReport, Report};
 use crate::schedule::Schedule;
@@ -153,6 +154,7 @@ pub fn run(args: Args) -> Result<ExitCode, NodeError> {
         command_requests: bus.subscriber()?,
         push_requests: bus.subscriber()?,
         log_ack: bus.subscriber()?,
+        state: bus.polled_subscriber()?,
     };
     let ws = bus.waitset()?;
     let waiter = ws.waiter(&[&ports.targets, &ports.log_ack])?;
@@ -225,6 +227,7 @@ pub fn run(args: Args) -> Result<ExitCode, NodeError> {
         steps: evaluation.steps,
         footsteps: evaluation.footsteps,
         velocity: evaluation.velocity,
+        estimator: tally.estimate.finish(),
         stopped_by: stopped_by.to_owned(),
     };
     tracing::info!(
@@ -264,6 +267,8 @@ struct Ports {
     push_requests: Subscriber<PushRequest>,
     /// The logger's progress: in lockstep, stay within LOG_LAG cycles of it.
     log_ack: Subscriber<LogAck>,
+    /// The estimator's output, graded against the truth.
+    state: Subscriber<State>,
 }
 
 /// How the loop is paced and when it ends.
@@ -295,6 +300,9 @@ struct Tally {
     log_acked: u64,
     /// Footsteps of `eval` already passed to the schedule.
     footsteps_seen: usize,
+    /// The estimator's error, and when the last push was applied, s.
+    estimate: EstimateError,
+    last_push_at: Option<f64>,
 }
 
 /// Lockstep: while a logger is connected, wait before cycle `k` until it
@@ -386,6 +394,7 @@ fn cycles(
         let push = schedule.take_push(t, period, heading);
         if push.is_some() {
             tally.pushes_applied += 1;
+            tally.last_push_at = Some(t);
         }
         obs.truth.header.stamp_ns = monotonic_ns();
         let header = obs.sensors.header;
@@ -480,6 +489,14 @@ fn cycles(
                 input.q = jt.q;
                 input.qd = jt.qd;
             }
+        }
+        if !timing.hold {
+            // State[k] came before JointTargets[k] (or not at all).
+            let st = ports.state.take_cycle(k).ok().flatten();
+            let since = tally.last_push_at.map(|p| t - p);
+            tally
+                .estimate
+                .observe(&obs.truth, st.as_ref(), since, period);
         }
         input.push = push;
         obs = match sim.step(&input) {

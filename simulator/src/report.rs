@@ -113,6 +113,9 @@ pub struct Report {
     pub footsteps: Vec<crate::evaluate::Footstep>,
     /// Commanded and achieved velocity per segment of constant command.
     pub velocity: Vec<VelocitySegment>,
+    /// The estimator's RMS error of c against the truth, whole run and after
+    /// pushes (see `estimate_error.rs`).
+    pub estimator: crate::estimate_error::EstimatorReport,
     /// Why the run ended: "duration", "signal", "fell".
     pub stopped_by: String,
 }

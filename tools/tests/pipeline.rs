@@ -84,6 +84,23 @@ fn walks_on_the_spot_and_absorbs_a_push() {
     let p = &r["pushes"][0];
     let dp = f(&p["momentum_change"][0]);
     assert!((dp - 2.0).abs() < 0.02, "{p:#}");
+    // The estimator against the truth: exact kinematics (noise-free joint
+    // angles) put c within 1 mm; its ċ is a 5-sample line fit, within
+    // 0.15 m/s RMS of the true velocity; State[k] arrived for every cycle
+    // but the first.
+    let est = &r["estimator"]["all"];
+    assert!(
+        est["samples"].as_u64() >= Some(common::cycles_in(8.0) - 1),
+        "{est}"
+    );
+    for (i, limit) in [(0, 1e-3), (1, 0.15), (2, 1e-3), (3, 0.15)] {
+        let e = f(&est["rms"][i]);
+        assert!(e < limit, "RMS of c[{i}] {e}: {est}");
+    }
+    assert!(
+        r["estimator"]["after_push"]["samples"].as_u64() > Some(100),
+        "{r:#}"
+    );
     // Walking on the spot stays on the spot: mean velocity small.
     let seg = &r["velocity"][0];
     let [vx, vy] = [f(&seg["achieved"][0]), f(&seg["achieved"][1])];
