@@ -1,6 +1,7 @@
 //! The estimator core: one [`Sensors`] sample in, one [`State`] out.
 
 use capstep_interfaces::messages::{Header, Sensors, State};
+use capstep_model::angle::wrap;
 use capstep_model::robot::{Fk, Robot, Side};
 use nalgebra::{
     Isometry2, Isometry3, Point2, Point3, Quaternion, Translation3, UnitQuaternion, Vector3,
@@ -60,10 +61,6 @@ fn support_frame(fk: &Fk, side: Side) -> Isometry3<f64> {
 fn planar(s: &Isometry3<f64>) -> Isometry2<f64> {
     let t = s.translation.vector;
     Isometry2::new(t.xy(), s.rotation.scaled_axis().z)
-}
-
-fn wrap(a: f64) -> f64 {
-    (a + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI
 }
 
 impl Estimator {

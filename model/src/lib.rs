@@ -1,4 +1,5 @@
 //! capstep-model
 
+pub mod angle;
 pub mod lip;
 pub mod robot;

@@ -17,6 +17,7 @@
 //!   `steps_to_recover` counts the footsteps after the push before that pair.
 
 use capstep_interfaces::messages::{Command, GroundTruth, Push};
+use capstep_model::angle::wrap;
 use serde::{Deserialize, Serialize};
 
 /// How the run is graded.
@@ -130,10 +131,6 @@ impl Default for Evaluator {
 pub(crate) fn yaw_of(q: &[f64; 4]) -> f64 {
     let [w, x, y, z] = *q;
     (2.0 * (w * z + x * y)).atan2(1.0 - 2.0 * (y * y + z * z))
-}
-
-fn wrap(a: f64) -> f64 {
-    (a + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI
 }
 
 impl Evaluator {

@@ -12,6 +12,7 @@ use nalgebra::{Isometry3, Rotation3, Vector3};
 
 use super::description::{Leg, Robot};
 use super::Side;
+use crate::angle::wrap;
 use capstep_interfaces::messages::{LegJoints, Legs};
 
 /// Tolerance on joint limits, rad: an angle this far outside is accepted as is.
@@ -71,16 +72,6 @@ pub struct ClampedIk {
     /// True when the pose was unreachable and `q` is the nearest solution
     /// found by clamping the hip-ankle distance and each angle to its limits.
     pub clamped: bool,
-}
-
-/// Angle wrapped to (-π, π].
-fn wrap(a: f64) -> f64 {
-    let w = a.rem_euclid(std::f64::consts::TAU);
-    if w > std::f64::consts::PI {
-        w - std::f64::consts::TAU
-    } else {
-        w
-    }
 }
 
 struct Solver<'a> {
