@@ -279,9 +279,6 @@ fn start_and_watch(
                     r.child.id(),
                     p.display()
                 ));
-                for w in super::rt::apply(&p.rt, r.child.id()) {
-                    console.note(&format!("{}: {w}", p.name));
-                }
                 children.push(r);
             }
             Err(e) => {

@@ -77,8 +77,10 @@ pub fn describe_exit(s: &ExitStatus) -> String {
 }
 
 /// Spawns `p` as the leader of a new process group, stdin closed, stdout and
-/// stderr forwarded through `console`. `index` picks its color; with `ready`
-/// its stdout is watched for [`READY_TOKEN`].
+/// stderr forwarded through `console`, with its real-time settings applied
+/// (a refusal is a note on the console). `index` picks its color; with
+/// `ready` its stdout is watched for [`READY_TOKEN`]. Used for the first
+/// start, restarts and swaps alike.
 pub fn spawn(
     p: &Planned,
     index: usize,
@@ -114,6 +116,9 @@ pub fn spawn(
         });
     }
     let mut child = cmd.spawn()?;
+    for w in super::rt::apply(&p.rt, child.id()) {
+        console.note(&format!("{}: {w}", p.name));
+    }
     let mut readers = Vec::new();
     let watch = |tx: &Sender<String>| ReadyWatch::new(tx.clone(), &p.name);
     if let Some(out) = child.stdout.take() {
