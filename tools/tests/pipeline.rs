@@ -97,10 +97,9 @@ fn walks_on_the_spot_and_absorbs_a_push() {
         let e = f(&est["rms"][i]);
         assert!(e < limit, "RMS of c[{i}] {e}: {est}");
     }
-    assert!(
-        r["estimator"]["after_push"]["samples"].as_u64() > Some(100),
-        "{r:#}"
-    );
+    // The second after the push at 4 s.
+    let after = r["estimator"]["after_push"]["samples"].as_u64();
+    assert!(after >= Some(common::cycles_in(1.0) - 1), "{r:#}");
     // Walking on the spot stays on the spot: mean velocity small.
     let seg = &r["velocity"][0];
     let [vx, vy] = [f(&seg["achieved"][0]), f(&seg["achieved"][1])];
