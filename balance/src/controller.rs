@@ -123,6 +123,15 @@ impl Balance {
         &self.params
     }
 
+    /// The same controller without the odometry trim (`trim_gain = 0`): its
+    /// memory is then only the last few steps, which a hot-swap successor
+    /// that shadows a few steps reproduces exactly.
+    pub fn without_trim(mut self) -> Self {
+        self.params.trim_gain = 0.0;
+        self.trim = Trim::default();
+        self
+    }
+
     /// One control cycle. Never panics; every output is finite. Invalid input
     /// (non-finite numbers, λ ∉ {−1, 1}, negative elapsed time) holds the last
     /// valid plan with `valid = false`.

@@ -89,8 +89,13 @@ pub struct MotionCore {
 
 impl MotionCore {
     /// Starts standing on the left foot in the robot's standing pose, with the
-    /// CoM reference point at rest where that pose puts it.
+    /// CoM reference point at rest where that pose puts it. The in-process
+    /// law runs without the odometry trim ([`Balance::without_trim`]): the
+    /// trim learns over a whole command segment, longer than a successor
+    /// shadows, and a successor with another trim would not take over
+    /// exactly.
     pub fn new(params: MotionParams, balance: Balance, dt: f64, robot: Robot) -> Self {
+        let balance = balance.without_trim();
         let legs = LegTargets::new(robot, params);
         let (c, swing_pose) = legs.standing_state(Side::Left);
         Self {
