@@ -184,3 +184,38 @@ fn three_swaps_while_walking_with_pushes_and_three_refused() {
     }
     let _ = std::fs::remove_dir_all(&d);
 }
+
+/// A swap while walking forward (after the odometry trim has been learning
+/// for a second) changes nothing: the run's footsteps and velocities are
+/// those of the same run without a swap, to the last bit. A successor that
+/// takes over with another hidden state diverges within a few steps.
+#[test]
+fn a_swap_while_walking_forward_leaves_the_run_bit_identical() {
+    let d = common::dir("swap-exact");
+    let scenario = concat!(env!("CARGO_MANIFEST_DIR"), "/../scenarios/swap-pushes.toml");
+    let run = |tag: &str, swap_at: Option<u64>| -> Value {
+        let inst = format!("swapx-{tag}-{}", std::process::id());
+        let rep = d.join(format!("{tag}.json"));
+        let log = d.join(format!("{tag}.mcap"));
+        let launcher = common::spawn_lockstep_launch(None, &inst, scenario, &log, &rep);
+        if let Some(k) = swap_at {
+            wait_cycle(&inst, k);
+            let o = swap(&inst, &[]);
+            assert!(o.status.success(), "{}", text(&o.stderr));
+        }
+        let out = launcher.wait_with_output().unwrap();
+        assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+        serde_json::from_str(&std::fs::read_to_string(&rep).unwrap()).unwrap()
+    };
+    // Forward walking starts at 10 s.
+    let swapped = run("swapped", Some(common::cycles_in(11.0)));
+    let reference = run("reference", None);
+    assert_eq!(swapped["swaps"], 1, "{swapped}");
+    let at = swapped["swap_log"][0]["k"].as_u64().unwrap_or(0);
+    assert!(at >= common::cycles_in(11.0), "{swapped}");
+    assert!(swapped["footsteps"].as_array().unwrap().len() > 60);
+    assert_eq!(swapped["footsteps"], reference["footsteps"]);
+    assert_eq!(swapped["velocity"], reference["velocity"]);
+    assert_eq!(swapped["pushes"], reference["pushes"]);
+    let _ = std::fs::remove_dir_all(&d);
+}
