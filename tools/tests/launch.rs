@@ -9,7 +9,8 @@ use std::time::{Duration, Instant};
 
 mod common;
 
-use common::{dir, EXE};
+use capstep_motion::handover::process_alive;
+use common::{dir, leftovers, EXE};
 
 /// A unique instance name.
 fn instance(tag: &str) -> String {
@@ -31,43 +32,6 @@ fn launch(d: &Path, text: &str, extra: &[&str]) -> Output {
 
 fn text(b: &[u8]) -> String {
     String::from_utf8_lossy(b).into_owned()
-}
-
-fn alive(pid: u32) -> bool {
-    // A zombie is dead for our purpose; a reaped process has no /proc entry.
-    std::fs::read_to_string(format!("/proc/{pid}/stat"))
-        .map(|s| {
-            !s.rsplit(')')
-                .next()
-                .unwrap_or("")
-                .trim_start()
-                .starts_with('Z')
-        })
-        .unwrap_or(false)
-}
-
-/// Every bus service and node of `inst` still known on this machine (shared
-/// memory under /dev/shm and iceoryx2's service files).
-fn leftovers(inst: &str) -> Vec<String> {
-    use iceoryx2::prelude::*;
-    let prefix = format!("capstep/{inst}/");
-    let mut out = Vec::new();
-    ipc::Service::list(iceoryx2::config::Config::global_config(), |s| {
-        let name = s.static_details.name().as_str().to_owned();
-        if name.starts_with(&prefix) {
-            out.push(format!("service {name}"));
-        }
-        CallbackProgression::Continue
-    })
-    .unwrap();
-    let i = capstep_interfaces::bus::InstanceName::new(inst).unwrap();
-    for n in capstep_interfaces::bus::nodes(&i).unwrap() {
-        out.push(format!(
-            "node {} (pid {}, alive {})",
-            n.name, n.pid, n.alive
-        ));
-    }
-    out
 }
 
 fn report(path: &Path) -> serde_json::Value {
@@ -162,7 +126,7 @@ fn plain_processes_run_prefixed_and_stop_at_the_duration() {
     for p in procs {
         assert_eq!(p["stopped_by_launcher"], true, "{p}");
         assert_eq!(p["signal"], 15, "{p}");
-        assert!(!alive(p["pid"].as_u64().unwrap() as u32), "{p}");
+        assert!(!process_alive(p["pid"].as_u64().unwrap() as u32), "{p}");
     }
     // The talker's own child was in its process group: gone too.
     let gc: u32 = so
@@ -170,7 +134,7 @@ fn plain_processes_run_prefixed_and_stop_at_the_duration() {
         .find_map(|l| l.strip_prefix("[talker] grandchild "))
         .and_then(|s| s.trim().parse().ok())
         .expect("grandchild pid printed");
-    assert!(!alive(gc), "grandchild {gc} survived");
+    assert!(!process_alive(gc), "grandchild {gc} survived");
     // The launcher's own status subscribers are gone with it.
     assert_eq!(leftovers(&instance("plain")), Vec::<String>::new());
     let _ = std::fs::remove_dir_all(&d);
@@ -201,7 +165,7 @@ fn a_process_that_dies_early_fails_the_run_with_its_name_and_status() {
     let keeper = &rep["processes"][0];
     assert_eq!(keeper["name"], "keeper");
     assert_eq!(keeper["stopped_by_launcher"], true);
-    assert!(!alive(keeper["pid"].as_u64().unwrap() as u32));
+    assert!(!process_alive(keeper["pid"].as_u64().unwrap() as u32));
     assert_eq!(rep["processes"][1]["code"], 3);
     let _ = std::fs::remove_dir_all(&d);
 }
@@ -256,7 +220,7 @@ fn sigterm_stops_everything_and_sigkill_follows_the_grace_period() {
     assert_eq!(rep["processes"][0]["signal"], 15);
     assert_eq!(rep["processes"][1]["signal"], 9);
     for p in rep["processes"].as_array().unwrap() {
-        assert!(!alive(p["pid"].as_u64().unwrap() as u32), "{p}");
+        assert!(!process_alive(p["pid"].as_u64().unwrap() as u32), "{p}");
     }
     let _ = std::fs::remove_dir_all(&d);
 }
@@ -350,7 +314,7 @@ fn a_real_simulator_run_completes_and_leaves_nothing_behind() {
         (sim["name"].as_str(), sim["code"].as_i64()),
         (Some("simulator"), Some(0))
     );
-    assert!(!alive(sim["pid"].as_u64().unwrap() as u32));
+    assert!(!process_alive(sim["pid"].as_u64().unwrap() as u32));
     assert_eq!(leftovers(&inst), Vec::<String>::new());
     let _ = std::fs::remove_dir_all(&d);
 }
@@ -397,7 +361,9 @@ fn sigint_stops_a_running_simulator_which_still_reports() {
     let t = rep["sim_time"].as_f64().unwrap();
     assert!(t > 0.5 && t < 5.0, "realtime sim time {t} after ~1.5 s");
     assert_eq!(rep["processes"][0]["stopped_by_launcher"], true);
-    assert!(!alive(rep["processes"][0]["pid"].as_u64().unwrap() as u32));
+    assert!(!process_alive(
+        rep["processes"][0]["pid"].as_u64().unwrap() as u32
+    ));
     assert_eq!(leftovers(&inst), Vec::<String>::new());
     let _ = std::fs::remove_dir_all(&d);
 }
@@ -617,7 +583,7 @@ fn the_repository_launch_file_runs_the_whole_pipeline_with_a_log() {
     // Stopped by SIGTERM, each exits cleanly, and none is left behind.
     common::assert_layers_stopped_cleanly(&rep);
     for p in rep["processes"].as_array().unwrap() {
-        assert!(!alive(p["pid"].as_u64().unwrap() as u32), "{p}");
+        assert!(!process_alive(p["pid"].as_u64().unwrap() as u32), "{p}");
     }
     assert!(
         std::fs::metadata(&log)
@@ -653,7 +619,7 @@ fn children_of_a_killed_launcher_are_terminated_and_the_next_launch_starts_clean
     let pid: u32 = lines
         .find_map(|l| l.ok()?.strip_prefix("[p] pid ")?.trim().parse().ok())
         .expect("the child's pid");
-    assert!(alive(pid));
+    assert!(process_alive(pid));
     // Kill it once it supervises (it answers `capstep status`), not while it
     // is still creating its bus node: a node killed half-created cannot be
     // cleaned up by iceoryx2.
@@ -674,10 +640,10 @@ fn children_of_a_killed_launcher_are_terminated_and_the_next_launch_starts_clean
     child.kill().unwrap(); // SIGKILL: the launcher cannot stop anything itself.
     child.wait().unwrap();
     let t0 = Instant::now();
-    while alive(pid) && t0.elapsed() < Duration::from_secs(3) {
+    while process_alive(pid) && t0.elapsed() < Duration::from_secs(3) {
         std::thread::sleep(Duration::from_millis(20));
     }
-    assert!(!alive(pid), "child {pid} outlived its launcher");
+    assert!(!process_alive(pid), "child {pid} outlived its launcher");
     // The killed launcher left its bus nodes and control socket behind; the
     // next launch of the same instance removes them and runs normally.
     std::fs::write(

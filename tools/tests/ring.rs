@@ -12,47 +12,13 @@ use serde_json::Value;
 
 mod common;
 
-use common::{Proc, EXE};
+use capstep_motion::handover::process_alive;
+use common::{leftovers, Proc, EXE};
 
 const TIMEOUT: Duration = Duration::from_secs(30);
 
 fn instance(tag: &str) -> String {
     format!("ring-test-{tag}-{}", std::process::id())
-}
-
-fn alive(pid: u32) -> bool {
-    // A zombie is dead for our purpose; a reaped process has no /proc entry.
-    std::fs::read_to_string(format!("/proc/{pid}/stat"))
-        .map(|s| {
-            !s.rsplit(')')
-                .next()
-                .unwrap_or("")
-                .trim_start()
-                .starts_with('Z')
-        })
-        .unwrap_or(false)
-}
-
-/// Every bus service and node of `inst` still known on this machine.
-fn leftovers(inst: &str) -> Vec<String> {
-    use iceoryx2::prelude::*;
-    let prefix = format!("capstep/{inst}/");
-    let mut out = Vec::new();
-    ipc::Service::list(iceoryx2::config::Config::global_config(), |s| {
-        let name = s.static_details.name().as_str().to_owned();
-        if name.starts_with(&prefix) {
-            out.push(format!("service {name}"));
-        }
-        CallbackProgression::Continue
-    })
-    .unwrap();
-    for n in nodes(&InstanceName::new(inst).unwrap()).unwrap() {
-        out.push(format!(
-            "node {} (pid {}, alive {})",
-            n.name, n.pid, n.alive
-        ));
-    }
-    out
 }
 
 /// Waits (at most `TIMEOUT`) for `p` to exit; its exit code and stderr.
@@ -144,7 +110,7 @@ fn ring_reports_ordered_percentiles_and_leaves_nothing_behind() {
         .collect();
     assert_eq!(pids.len(), 3, "{r}");
     for pid in pids {
-        assert!(!alive(pid), "relay {pid} is still running");
+        assert!(!process_alive(pid), "relay {pid} is still running");
     }
     let inst = r["instance"].as_str().unwrap();
     assert_eq!(leftovers(inst), Vec::<String>::new());
@@ -195,7 +161,7 @@ fn sigterm_of_the_clock_stops_the_relays_cleanly() {
     let (code, err) = wait_exit(clock);
     assert_eq!(code, Some(130), "{err:?}");
     for pid in pids {
-        assert!(!alive(pid), "{pid} is still running");
+        assert!(!process_alive(pid), "{pid} is still running");
     }
     assert_eq!(leftovers(&inst), Vec::<String>::new());
 }
@@ -225,7 +191,7 @@ fn a_dead_relay_breaks_the_ring_with_an_error_and_the_others_stop() {
         "{err}"
     );
     for r in &relays {
-        assert!(!alive(r.pid as u32), "{} is still running", r.name);
+        assert!(!process_alive(r.pid as u32), "{} is still running", r.name);
     }
     // Only the SIGKILLed relay's node is left (dead), until the next
     // Bus::open removes it.

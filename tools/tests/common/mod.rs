@@ -44,6 +44,30 @@ pub fn cycles_in(seconds: f64) -> u64 {
     (seconds * control_hz()).round() as u64
 }
 
+/// Every bus service and node of `inst` still known on this machine (shared
+/// memory under /dev/shm and iceoryx2's service files).
+pub fn leftovers(inst: &str) -> Vec<String> {
+    use iceoryx2::prelude::*;
+    let prefix = format!("capstep/{inst}/");
+    let mut out = Vec::new();
+    ipc::Service::list(iceoryx2::config::Config::global_config(), |s| {
+        let name = s.static_details.name().as_str().to_owned();
+        if name.starts_with(&prefix) {
+            out.push(format!("service {name}"));
+        }
+        CallbackProgression::Continue
+    })
+    .unwrap();
+    let i = capstep_interfaces::bus::InstanceName::new(inst).unwrap();
+    for n in capstep_interfaces::bus::nodes(&i).unwrap() {
+        out.push(format!(
+            "node {} (pid {}, alive {})",
+            n.name, n.pid, n.alive
+        ));
+    }
+    out
+}
+
 /// A fresh directory for one test.
 pub fn dir(tag: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("capstep-test-{tag}-{}", std::process::id()));
