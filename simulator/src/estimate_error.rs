@@ -93,7 +93,7 @@ impl EstimateError {
             return;
         };
         let i = usize::from(est.lambda != LAMBDA_LEFT_SUPPORT);
-        let yaw = crate::evaluate::yaw_of(&g.foot_quat[i]);
+        let yaw = capstep_model::angle::yaw(&g.foot_quat[i]);
         let (s, c) = yaw.sin_cos();
         // World vector → S: rotate by −yaw.
         let to_s = |x: f64, y: f64| [c * x + s * y, -s * x + c * y];

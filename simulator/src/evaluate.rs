@@ -17,7 +17,7 @@
 //!   `steps_to_recover` counts the footsteps after the push before that pair.
 
 use capstep_interfaces::messages::{Command, GroundTruth, Push};
-use capstep_model::angle::wrap;
+use capstep_model::angle::{wrap, yaw as yaw_of};
 use serde::{Deserialize, Serialize};
 
 /// How the run is graded.
@@ -125,12 +125,6 @@ impl Default for Evaluator {
     fn default() -> Self {
         Self::new(EvalConfig::default())
     }
-}
-
-/// Yaw of the unit quaternion (w, x, y, z), rad.
-pub(crate) fn yaw_of(q: &[f64; 4]) -> f64 {
-    let [w, x, y, z] = *q;
-    (2.0 * (w * z + x * y)).atan2(1.0 - 2.0 * (y * y + z * z))
 }
 
 impl Evaluator {

@@ -390,7 +390,7 @@ fn cycles(
         if let Some(r) = ports.command_requests.latest()? {
             schedule.request_command(t, r.v);
         }
-        let heading = crate::evaluate::yaw_of(&obs.truth.trunk_quat);
+        let heading = capstep_model::angle::yaw(&obs.truth.trunk_quat);
         let push = schedule.take_push(t, period, heading);
         if push.is_some() {
             tally.pushes_applied += 1;

@@ -19,9 +19,11 @@ use capstep_balance::layer::BalanceLayer;
 use capstep_balance::params::Params as BalanceParams;
 use capstep_estimator::{Estimator, Params as EstParams};
 use capstep_interfaces::messages::Command;
+use capstep_model::angle::yaw;
 use capstep_model::robot::Robot;
 use capstep_motion::{MotionCore, MotionInput, MotionParams};
 use capstep_simulator::config::SimConfig;
+use capstep_simulator::estimate_error::EstimateError;
 use capstep_simulator::sim::{default_standing, CycleInput, Sim};
 
 fn main() {
@@ -102,10 +104,9 @@ fn main() {
     let mut obs = sim.observe();
     let mut last_steps = 0;
     let mut prev_truth = obs.truth;
-    let mut prev_true: Option<(i8, [f64; 2])> = None;
+    let mut prev_true: Option<[f64; 2]> = None;
     let mut truth_c = [0.0f64; 4];
-    let mut rms = [0.0f64; 4];
-    let mut nrms = 0.0;
+    let mut estimate = EstimateError::default();
     // PUSHES="t,x,y,z;t,x,y,z": impulses on the trunk, N·s in W.
     let pushes: Vec<(f64, [f64; 3])> = std::env::var("PUSHES")
         .unwrap_or_default()
@@ -159,37 +160,19 @@ fn main() {
             .unwrap();
         let g = obs.truth;
         let prev_foot_now = Some(g.foot_pos);
-        // Estimator error: the true hip centre in the estimator's support
-        // frame (cycle k's sensors), position and finite-difference velocity.
+        // Estimator error against cycle k's truth (the report's grade).
+        estimate.observe(&prev_truth, Some(&state), None, sim.period());
+        // The true hip centre in the estimator's support frame, for the trace.
         {
             let gt = &prev_truth;
             let sup = if state.lambda == -1 { 0 } else { 1 };
-            let q = gt.foot_quat[sup];
-            let yaw =
-                (2.0 * (q[0] * q[3] + q[1] * q[2])).atan2(1.0 - 2.0 * (q[2] * q[2] + q[3] * q[3]));
-            let (sn, cs) = yaw.sin_cos();
+            let (sn, cs) = yaw(&gt.foot_quat[sup]).sin_cos();
             let d = [
                 gt.trunk_pos[0] - gt.foot_pos[sup][0],
                 gt.trunk_pos[1] - gt.foot_pos[sup][1],
             ];
             let c_true = [cs * d[0] + sn * d[1], -sn * d[0] + cs * d[1]];
-            if let Some((lam, prev)) = prev_true {
-                if lam == state.lambda && gt.header.t > 1.0 {
-                    let dtc = sim.period();
-                    let v_true = [(c_true[0] - prev[0]) / dtc, (c_true[1] - prev[1]) / dtc];
-                    let e = [
-                        state.c[0] - c_true[0],
-                        state.c[2] - c_true[1],
-                        state.c[1] - v_true[0],
-                        state.c[3] - v_true[1],
-                    ];
-                    for (acc, x) in rms.iter_mut().zip(e) {
-                        *acc += x * x;
-                    }
-                    nrms += 1.0;
-                }
-            }
-            if let Some((_, prev)) = prev_true {
+            if let Some(prev) = prev_true {
                 truth_c = [
                     c_true[0],
                     (c_true[0] - prev[0]) / sim.period(),
@@ -197,7 +180,7 @@ fn main() {
                     (c_true[1] - prev[1]) / sim.period(),
                 ];
             }
-            prev_true = Some((state.lambda, c_true));
+            prev_true = Some(c_true);
         }
         prev_truth = g;
         if out.state.lambda != state.lambda {
@@ -251,12 +234,10 @@ fn main() {
             break;
         }
     }
+    let rms = estimate.finish().all.rms.unwrap_or([f64::NAN; 4]);
     println!(
         "estimator RMS error vs ground truth: cx {:.4} m, cy {:.4} m, ċx {:.4} m/s, ċy {:.4} m/s",
-        (rms[0] / nrms).sqrt(),
-        (rms[1] / nrms).sqrt(),
-        (rms[2] / nrms).sqrt(),
-        (rms[3] / nrms).sqrt()
+        rms[0], rms[2], rms[1], rms[3]
     );
     println!(
         "mean c_motion - c_measured = [{:.4} {:.4} {:.4} {:.4}], max support-foot tilt {:.3} rad, support-foot slip velocity [{:.4} {:.4}] m/s, λ mismatch {} cycles, inner loop {} cycles, steps {}",

@@ -9,6 +9,7 @@
 //!   (orange) and both feet (grey, darker when loaded).
 
 use capstep_interfaces::{GroundTruth, Sensors, StepPlan, LAMBDA_LEFT_SUPPORT};
+use capstep_model::angle::yaw;
 use capstep_model::robot::{FootGeometry, Robot};
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use serde_json::{json, Value};
@@ -118,12 +119,6 @@ fn shape(p: Vector3<f64>, yaw: f64, size: [f64; 3], rgba: [f64; 4]) -> Value {
         "size": {"x": size[0], "y": size[1], "z": size[2]},
         "color": {"r": rgba[0], "g": rgba[1], "b": rgba[2], "a": rgba[3]}
     })
-}
-
-/// Yaw of a (w, x, y, z) attitude about W's z, rad.
-pub fn yaw(q: &[f64; 4]) -> f64 {
-    let [w, x, y, z] = *q;
-    (2.0 * (w * z + x * y)).atan2(1.0 - 2.0 * (y * y + z * z))
 }
 
 /// Points of the support frame S in W, given the plan's support sign λ and
