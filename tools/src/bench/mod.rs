@@ -79,6 +79,17 @@ pub const CHAIN_PRIORITIES: [(&str, u8); 4] = [
     ("motion", 70),
 ];
 
+/// `--rt` for one process: SCHED_FIFO `priority` on the last CPU, mlockall.
+pub fn chain_rt(priority: u8) -> RtSpec {
+    RtSpec {
+        priority: Some(priority),
+        cpus: Some(vec![
+            std::thread::available_parallelism().map_or(0, |n| n.get() - 1)
+        ]),
+        mlock: true,
+    }
+}
+
 /// The physics rate for control rate `hz`: the smallest whole multiple of
 /// `hz` that is at least 1000 Hz (the simulator's default physics rate).
 pub fn physics_for(hz: f64) -> f64 {
@@ -118,14 +129,9 @@ fn prepared(args: &BenchArgs, hz: Option<f64>) -> anyhow::Result<LaunchConfig> {
     cfg.scenario = None;
     cfg.log = None;
     if args.rt {
-        let last_cpu = std::thread::available_parallelism().map_or(0, |n| n.get() - 1);
         for p in cfg.processes.iter_mut() {
             if let Some(&(_, prio)) = CHAIN_PRIORITIES.iter().find(|(n, _)| *n == p.name) {
-                p.rt = RtSpec {
-                    priority: Some(prio),
-                    cpus: Some(vec![last_cpu]),
-                    mlock: true,
-                };
+                p.rt = chain_rt(prio);
             }
         }
     }

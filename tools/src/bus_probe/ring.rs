@@ -31,7 +31,7 @@ use capstep_simulator::report::LatencyReport;
 use nix::sys::signal::Signal;
 use serde::Serialize;
 
-use crate::bench::{load_average, CHAIN_PRIORITIES};
+use crate::bench::{chain_rt, load_average, CHAIN_PRIORITIES};
 use crate::launch::rt::{self, RtSpec, MLOCK_ENV};
 
 /// Exit status when SIGINT/SIGTERM ended the run (as `capstep launch`).
@@ -114,13 +114,7 @@ fn role(index: usize) -> String {
 /// the priorities of `capstep bench --rt`, relay `i` taking the place of
 /// chain layer `i` (estimator, balance, motion), the clock the simulator's.
 fn rt_spec(index: usize) -> RtSpec {
-    RtSpec {
-        priority: Some(CHAIN_PRIORITIES[index].1),
-        cpus: Some(vec![
-            std::thread::available_parallelism().map_or(0, |n| n.get() - 1)
-        ]),
-        mlock: true,
-    }
+    chain_rt(CHAIN_PRIORITIES[index].1)
 }
 
 // ---------------------------------------------------------------------------
