@@ -77,6 +77,9 @@ impl BalanceOutput {
     }
 }
 
+/// A nominal and the (λ, V, α) it was computed for.
+type CachedNominal = (f64, [f64; 3], f64, Nominal);
+
 /// The balance controller: parameters, the last valid plan, and the
 /// duration of the previous step (for the turning rate, see `turn.rs`).
 #[derive(Debug, Clone)]
@@ -97,8 +100,8 @@ pub struct Balance {
     /// before (the cycle period), s.
     last_elapsed: Option<f64>,
     period: Option<f64>,
-    /// The nominals of the last two (λ, V): they depend on nothing else.
-    nominal_cache: [Option<(f64, [f64; 3], Nominal)>; 2],
+    /// The nominals of the last two (λ, V, α): they depend on nothing else.
+    nominal_cache: [Option<CachedNominal>; 2],
 }
 
 impl Balance {
@@ -164,14 +167,14 @@ impl Balance {
         self.last_elapsed = input.elapsed;
         let cache = &mut self.nominal_cache;
         let mut nominal_of = |p: &Params, l: f64, v: [f64; 3]| {
-            for (cl, cv, n) in cache.iter().flatten() {
-                if *cl == l && *cv == v {
+            for (cl, cv, ca, n) in cache.iter().flatten() {
+                if *cl == l && *cv == v && *ca == p.alpha {
                     return *n;
                 }
             }
             let n = nominal(p, l, v);
             cache.swap(0, 1);
-            cache[0] = Some((l, v, n));
+            cache[0] = Some((l, v, p.alpha, n));
             n
         };
         let t_mean = match self.params.law {
@@ -284,6 +287,11 @@ fn cycle_core(
     }
     let l = f64::from(input.lambda);
     let v = bound_velocity(p, input.v);
+    // capstep: α for this V_y (`Params::alpha_at`); everything below uses it.
+    let p = &Params {
+        alpha: p.alpha_at(v[1]),
+        ..*p
+    };
     // capstep: the nominal for V plus the odometry trim (zero without it).
     let [tx, ty] = history.trim;
     let v_nominal = bound_velocity(p, [v[0] + tx, v[1] + ty, v[2]]);

@@ -31,6 +31,12 @@ pub struct Params {
     /// Lateral CoM distance from the support foot at the step apex α, m
     /// (Fig. 4). Default 0.05.
     pub alpha: f64,
+    /// capstep: α while walking sideways, m. α falls linearly from `alpha` at
+    /// V_y = 0 to this at |V_y| ≥ `vy_sideways` (cf. ξ of eq. (14)). None
+    /// (default): α at every V_y. See [`Params::alpha_at`].
+    pub alpha_sideways: Option<f64>,
+    /// capstep: |V_y| from which α is `alpha_sideways`, m/s. Default 0.05.
+    pub vy_sideways: f64,
     /// Lateral support-exchange location δ at V_y = 0, m. Default 0.08: feet
     /// 0.16 m apart, nominal step time 2τ = 0.496 s.
     pub delta: f64,
@@ -97,6 +103,8 @@ impl Default for Params {
         Self {
             c: (9.81f64 / 0.55).sqrt(),
             alpha: 0.05,
+            alpha_sideways: None,
+            vy_sideways: 0.05,
             delta: 0.08,
             omega: 0.11,
             sigma: 0.251_473_558_983_932_9,
@@ -138,6 +146,8 @@ impl Params {
             ("vy_max", self.vy_max),
             ("vtheta_max", self.vtheta_max),
             ("t_max", self.t_max),
+            ("vy_sideways", self.vy_sideways),
+            ("alpha_sideways", self.alpha_sideways.unwrap_or(self.alpha)),
         ];
         for (key, v) in pos {
             if !(v.is_finite() && v > 0.0) {
@@ -158,6 +168,9 @@ impl Params {
         }
         if !(self.delta.is_finite() && self.delta > self.alpha) {
             return err("delta", "must be finite and > alpha");
+        }
+        if self.alpha_sideways.is_some_and(|a| a >= self.delta) {
+            return err("alpha_sideways", "must be < delta");
         }
         if !(self.omega.is_finite() && self.omega >= self.delta) {
             return err("omega", "must be finite and >= delta");
@@ -186,6 +199,21 @@ impl Params {
             return err("zmp_x", "must contain 0 (the foot centre)");
         }
         Ok(())
+    }
+
+    /// α for the lateral command `vy` (capstep): `alpha` on the spot, linear
+    /// in |V_y| down to `alpha_sideways` at `vy_sideways`. On the spot the
+    /// apex is placed for the robot's real cadence (δ/α sets the nominal step
+    /// time, eq. (15)); walking sideways the smaller α keeps the stride of
+    /// `nominal::xi_tracking`. The paper law uses `alpha` throughout.
+    pub fn alpha_at(&self, vy: f64) -> f64 {
+        match (self.law, self.alpha_sideways) {
+            (Law::Capstep, Some(a1)) => {
+                let r = (vy.abs() / self.vy_sideways).min(1.0);
+                self.alpha + r * (a1 - self.alpha)
+            }
+            _ => self.alpha,
+        }
     }
 }
 

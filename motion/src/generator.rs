@@ -236,11 +236,15 @@ impl MotionCore {
             // Blend in the measured state, eq. (25), less its steady offset.
             if let Some(mut m) = measured {
                 let l = f64::from(self.lambda);
-                if self.params.bias_time > 0.0 {
-                    let beta = (dt / self.params.bias_time).min(1.0);
+                let [tx, ty] = self.params.bias_times();
+                if tx > 0.0 {
+                    let beta = (dt / tx).min(1.0);
                     self.bias[0] += beta * (m[0] - self.c[0] - self.bias[0]);
-                    self.bias[1] += beta * (l * (m[2] - self.c[2]) - self.bias[1]);
                     m[0] -= self.bias[0];
+                }
+                if ty > 0.0 {
+                    let beta = (dt / ty).min(1.0);
+                    self.bias[1] += beta * (l * (m[2] - self.c[2]) - self.bias[1]);
                     m[2] -= l * self.bias[1];
                 }
                 let xi = blend_per_cycle(self.params.xi, dt);

@@ -35,6 +35,8 @@ pub struct MotionParams {
     /// motion CoM position that the blend (25) leaves out, s (servo sag,
     /// foot tilt); 0: blend the measurement as it is.
     pub bias_time: f64,
+    /// The same for the lateral offset, s; None (default): `bias_time`.
+    pub bias_time_y: Option<f64>,
 }
 
 impl Default for MotionParams {
@@ -50,11 +52,17 @@ impl Default for MotionParams {
             fallback_step_time: 0.5,
             goal_from_measured: true,
             bias_time: 0.0,
+            bias_time_y: None,
         }
     }
 }
 
 impl MotionParams {
+    /// Time constants of the sagittal and the lateral offset, s.
+    pub fn bias_times(&self) -> [f64; 2] {
+        [self.bias_time, self.bias_time_y.unwrap_or(self.bias_time)]
+    }
+
     /// Every value finite and in range; the message names the key.
     pub fn validate(&self) -> Result<(), String> {
         let positive = [
@@ -71,6 +79,7 @@ impl MotionParams {
             ("step_height", self.step_height),
             ("min_contact_phase", self.min_contact_phase),
             ("bias_time", self.bias_time),
+            ("bias_time_y", self.bias_time_y.unwrap_or(0.0)),
         ];
         for (key, v) in non_negative {
             if !(v.is_finite() && v >= 0.0) {

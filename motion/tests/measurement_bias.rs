@@ -16,8 +16,14 @@ const DT: f64 = 0.01;
 /// the motion pendulum over the last 3 s of 8 s walking on the spot, the
 /// measurement offset by `e` = (x, y·λ) m.
 fn walk_with_offset(bias_time: f64, e: [f64; 2]) -> (f64, f64) {
+    walk_with_offsets([bias_time, bias_time], e)
+}
+
+/// [`walk_with_offset`] with the sagittal and lateral time constants apart.
+fn walk_with_offsets(bias: [f64; 2], e: [f64; 2]) -> (f64, f64) {
     let params = MotionParams {
-        bias_time,
+        bias_time: bias[0],
+        bias_time_y: Some(bias[1]),
         ..MotionParams::default()
     };
     let balance = Balance::new(Params::default()).unwrap();
@@ -69,4 +75,24 @@ fn a_steady_offset_is_learnt_and_left_out_of_the_blend() {
         (zy_learnt - zy_open).abs() < 0.002,
         "{zy_learnt} vs {zy_open}"
     );
+}
+
+#[test]
+fn the_sagittal_and_lateral_offsets_have_their_own_time_constants() {
+    let (z_open, zy_open) = walk_with_offset(0.0, [0.0, 0.0]);
+    let e = [0.01, 0.01];
+    // lateral off: the lateral offset drags, the sagittal one is learnt
+    let (zx, zy) = walk_with_offsets([1.0, 0.0], e);
+    assert!(zx < z_open + 0.002, "{zx} vs {z_open}");
+    assert!((zy - zy_open).abs() > 0.005, "{zy} vs {zy_open}");
+    // sagittal off: the other way round
+    let (zx, zy) = walk_with_offsets([0.0, 0.6], e);
+    assert!(zx > z_open + 0.01, "{zx} vs {z_open}");
+    assert!((zy - zy_open).abs() < 0.002, "{zy} vs {zy_open}");
+    // unset, the lateral one follows `bias_time`
+    let p = MotionParams {
+        bias_time: 0.7,
+        ..MotionParams::default()
+    };
+    assert_eq!(p.bias_times(), [0.7, 0.7]);
 }
