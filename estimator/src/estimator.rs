@@ -19,10 +19,14 @@ use crate::{Params, SupportTracker, VelocityFit};
 /// - `c_x, c_y`: the CoM reference point (origin of B, between the hips,
 ///   paper §I) in S, unfiltered.
 /// - `ċ_x, ċ_y`: slope of the least-squares line through the last
-///   `velocity_window` positions ([`VelocityFit`], lag (N − 1)/2 cycles for an
-///   accelerating CoM). At a support exchange the stored positions are moved
-///   into the new S, so ċ stays continuous (the feet are assumed still on the
-///   ground then).
+///   `velocity_window` positions of the reference point relative to the
+///   support sole ([`VelocityFit`], lag (N − 1)/2 cycles for an accelerating
+///   CoM), then turned into S. The positions are kept in W's axes (the IMU's),
+///   not in S: a support sole that slips in yaw turns S, and differences in S
+///   would add that turn (ω × c) to ċ, which the pendulum (1) does not feel.
+///   Only the IMU's yaw change over the window enters. At a support exchange
+///   the stored positions are moved to the new sole, so ċ stays continuous
+///   (the feet are assumed still on the ground then).
 /// - Non-finite joint angles or attitude, or a time that does not advance:
 ///   the last valid state is held with `valid = false` and counted
 ///   ([`Estimator::rejected_inputs`]). Non-finite sole forces count as
@@ -56,11 +60,6 @@ fn support_frame(fk: &Fk, side: Side) -> Isometry3<f64> {
         Translation3::from(sole.translation.vector),
         UnitQuaternion::from_axis_angle(&Vector3::z_axis(), x.y.atan2(x.x)),
     )
-}
-
-fn planar(s: &Isometry3<f64>) -> Isometry2<f64> {
-    let t = s.translation.vector;
-    Isometry2::new(t.xy(), s.rotation.scaled_axis().z)
 }
 
 impl Estimator {
@@ -112,15 +111,21 @@ impl Estimator {
         let old = self.tracker.support();
         let upd = self.tracker.update(heights, s.foot_force);
         let frame = support_frame(&fk, upd.support);
+        let sole_xy = |side: Side| fk.sole(side).translation.vector.xy();
         if upd.exchanged {
-            let new_from_old = planar(&frame).inverse() * planar(&support_frame(&fk, old));
-            self.fit.reframe(&new_from_old);
+            let old_to_new = sole_xy(old) - sole_xy(upd.support);
+            self.fit.reframe(&Isometry2::new(old_to_new, 0.0));
             self.steps = self.steps.saturating_add(1);
         }
         // CoM reference point (origin of B) in S, eq. notation c of §V.
-        let c = frame.inverse_transform_point(&Point3::from(fk.com_reference()));
-        self.fit.push(t, Point2::new(c.x, c.y));
-        let v = self.fit.velocity();
+        let com = fk.com_reference();
+        let c = frame.inverse_transform_point(&Point3::from(com));
+        self.fit
+            .push(t, Point2::from(com.xy() - sole_xy(upd.support)));
+        let v = self
+            .fit
+            .velocity()
+            .map(|v| (frame.rotation.inverse() * Vector3::new(v.x, v.y, 0.0)).xy());
         let swing = fk.sole(upd.support.other());
         let sw = frame.inverse_transform_point(&Point3::from(swing.translation.vector));
         let sw_x = frame.rotation.inverse() * (swing.rotation * Vector3::x());

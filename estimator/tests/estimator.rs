@@ -206,6 +206,37 @@ fn support_exchange_at_touch_down_with_continuous_velocity() {
     assert_eq!(exchanges, vec![land]);
 }
 
+/// A support sole that slips in yaw (turning about its centre at 1 rad/s)
+/// turns S. The pendulum (1) moves in W, so ċ must be the trunk's world
+/// velocity seen in the turned S, without the frame's turn ω × c (here
+/// about 0.06 m/s, which differences of c in S would add).
+#[test]
+fn a_support_sole_slipping_in_yaw_adds_nothing_to_cdot() {
+    let r = Robot::builtin();
+    let mut est = estimator(&r);
+    let mut sc = standing(&r);
+    let p0 = sc.trunk.translation.vector;
+    let (v, omega) = (Vector3::new(0.05, -0.08, 0.0), 1.0);
+    for k in 0..20u64 {
+        let t = k as f64 * DT;
+        let yaw = omega * t;
+        sc.left = sole(0.0, HIP_Y, 0.0, yaw);
+        let p = p0 + v * t;
+        sc.trunk = trunk_at(p, UnitQuaternion::identity());
+        let st = est.step(&sensors(&r, k, &sc));
+        assert_eq!(st.lambda, LAMBDA_LEFT_SUPPORT);
+        let want = in_sole(&sc.left, p);
+        assert!((st.c[0] - want.x).abs() < 1e-9 && (st.c[2] - want.y).abs() < 1e-9);
+        if k > 0 {
+            let vs = UnitQuaternion::from_euler_angles(0.0, 0.0, -yaw) * v;
+            assert!(
+                (st.c[1] - vs.x).abs() < 1e-9 && (st.c[3] - vs.y).abs() < 1e-9,
+                "cycle {k}: {st:?}, want {vs:?}"
+            );
+        }
+    }
+}
+
 #[test]
 fn foot_force_detects_an_early_contact_but_is_not_required() {
     let r = Robot::builtin();
