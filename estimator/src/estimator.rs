@@ -113,8 +113,9 @@ impl Estimator {
         let frame = support_frame(&fk, upd.support);
         let sole_xy = |side: Side| fk.sole(side).translation.vector.xy();
         if upd.exchanged {
-            let old_to_new = sole_xy(old) - sole_xy(upd.support);
-            self.fit.reframe(&Isometry2::new(old_to_new, 0.0));
+            // Stored c − old sole become c − new sole.
+            let shift = sole_xy(old) - sole_xy(upd.support);
+            self.fit.reframe(&Isometry2::new(shift, 0.0));
             self.steps = self.steps.saturating_add(1);
         }
         // CoM reference point (origin of B) in S, eq. notation c of §V.
