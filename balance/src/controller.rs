@@ -315,7 +315,10 @@ fn cycle_core(
         Law::Capstep => sagittal::reach_time(p, cx, cxd, s, n.t_step),
         Law::Paper => None,
     };
-    let lat = lateral::plan(p, &m, t_reach.map_or(p.t_max, |t| t.min(p.t_max)));
+    let mut lat = lateral::plan(p, &m, t_reach.map_or(p.t_max, |t| t.min(p.t_max)));
+    if let (Law::Capstep, true, Some(e)) = (p.law, p.t_min_hold, input.elapsed) {
+        lat = lateral::hold(p, &m, lat, p.t_min - e - p.t_min_hold_lead);
+    }
     let zy = l * lat.z;
 
     // Step time used: T, a fallback, and the minimum step time.

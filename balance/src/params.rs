@@ -84,6 +84,14 @@ pub struct Params {
     /// capstep: longest step time the lateral ZMP may plan for, s. Default
     /// 1.0 (two nominal steps).
     pub t_max: f64,
+    /// capstep: the lateral ZMP keeps the CoM from reaching s_y sooner than
+    /// `t_min` less `t_min_hold_lead` after the exchange, so that a step held
+    /// by `t_min` does not overshoot s_y (see [`crate::lateral::hold`]).
+    /// Default false. Lateral pushes then recover sooner and sagittal ones
+    /// later (BENCHMARKS.md).
+    pub t_min_hold: bool,
+    /// capstep: the lead of `t_min_hold`, s. Default 0.
+    pub t_min_hold_lead: f64,
     /// capstep: walk V at the robot's own cadence. The nominal stride for V
     /// assumes the nominal step duration; when the steps actually taken are
     /// shorter (a stiff robot steps early), the nominal is computed for
@@ -120,6 +128,8 @@ impl Default for Params {
             zmp_y_inhibit: 0.01,
             cp_margin: 0.005,
             t_max: 1.0,
+            t_min_hold: false,
+            t_min_hold_lead: 0.0,
             cadence_steps: 0,
             trim_gain: 0.0,
             law: Law::Capstep,
@@ -160,6 +170,7 @@ impl Params {
             ("t_min", self.t_min),
             ("zmp_y_inhibit", self.zmp_y_inhibit),
             ("cp_margin", self.cp_margin),
+            ("t_min_hold_lead", self.t_min_hold_lead),
         ];
         for (key, v) in nonneg {
             if !(v.is_finite() && v >= 0.0) {
