@@ -236,16 +236,16 @@ impl MotionCore {
             // Blend in the measured state, eq. (25), less its steady offset.
             if let Some(mut m) = measured {
                 let l = f64::from(self.lambda);
-                let [tx, ty] = self.params.bias_times();
-                if tx > 0.0 {
-                    let beta = (dt / tx).min(1.0);
-                    self.bias[0] += beta * (m[0] - self.c[0] - self.bias[0]);
-                    m[0] -= self.bias[0];
-                }
-                if ty > 0.0 {
-                    let beta = (dt / ty).min(1.0);
-                    self.bias[1] += beta * (l * (m[2] - self.c[2]) - self.bias[1]);
-                    m[2] -= l * self.bias[1];
+                // Sagittal offset on c_x; lateral on c_y, mirrored by λ.
+                let axes = [(0, 1.0), (2, l)];
+                for ((b, tau), (i, sign)) in
+                    self.bias.iter_mut().zip(self.params.bias_times()).zip(axes)
+                {
+                    if tau > 0.0 {
+                        let beta = (dt / tau).min(1.0);
+                        *b += beta * (sign * (m[i] - self.c[i]) - *b);
+                        m[i] -= sign * *b;
+                    }
                 }
                 let xi = blend_per_cycle(self.params.xi, dt);
                 for (c, m) in self.c.iter_mut().zip(m) {
