@@ -114,13 +114,15 @@ pub fn capstep(p: &Params, m: &Mirrored, t_max: f64) -> LateralPlan {
 }
 
 /// capstep's hold (`Params::t_min_hold`): when `lat` reaches s sooner
-/// than `t_hold` (s from now), the ZMP that makes the CoM reach s at
+/// than `t_hold` (s from now) by more than `Params::t_min_hold_margin`,
+/// the ZMP that makes the CoM reach s at
 /// `t_hold`, from (2): `y(t) − z = (y − z) cosh Ct + ẏ/C sinh Ct = s − z`, so
 /// `z = (y cosh Ct + ẏ/C sinh Ct − s) / (cosh Ct − 1)`, bounded by the inner
 /// edge. Only a pivot nearer the CoM than `lat.z` (one that slows the CoM's
 /// departure) that still reaches s moving away replaces `lat`.
 pub fn hold(p: &Params, m: &Mirrored, lat: LateralPlan, t_hold: f64) -> LateralPlan {
-    if !(t_hold > 0.0 && lat.t.is_some_and(|t| t < t_hold)) {
+    let early = lat.t.is_some_and(|t| t < t_hold - p.t_min_hold_margin);
+    if !(t_hold > 0.0 && early) {
         return lat;
     }
     let ct = (p.c * t_hold).min(700.0);

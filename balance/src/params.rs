@@ -92,6 +92,11 @@ pub struct Params {
     pub t_min_hold: bool,
     /// capstep: the lead of `t_min_hold`, s. Default 0.
     pub t_min_hold_lead: f64,
+    /// capstep: `t_min_hold` acts only on a plan that reaches s_y more than
+    /// this before the hold time, s: a step after a lateral disturbance, not
+    /// the undisturbed gait, whose steps end a little before `t_min` on
+    /// early contact. Default 0.
+    pub t_min_hold_margin: f64,
     /// capstep: walk V at the robot's own cadence. The nominal stride for V
     /// assumes the nominal step duration; when the steps actually taken are
     /// shorter (a stiff robot steps early), the nominal is computed for
@@ -130,6 +135,7 @@ impl Default for Params {
             t_max: 1.0,
             t_min_hold: false,
             t_min_hold_lead: 0.0,
+            t_min_hold_margin: 0.0,
             cadence_steps: 0,
             trim_gain: 0.0,
             law: Law::Capstep,
@@ -171,6 +177,7 @@ impl Params {
             ("zmp_y_inhibit", self.zmp_y_inhibit),
             ("cp_margin", self.cp_margin),
             ("t_min_hold_lead", self.t_min_hold_lead),
+            ("t_min_hold_margin", self.t_min_hold_margin),
         ];
         for (key, v) in nonneg {
             if !(v.is_finite() && v >= 0.0) {

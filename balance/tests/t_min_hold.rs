@@ -65,6 +65,25 @@ fn a_plan_that_is_not_early_is_kept() {
 }
 
 #[test]
+fn a_plan_early_by_less_than_the_margin_is_kept() {
+    let (p, m) = (params(), early());
+    let free = law(&p, &m);
+    let t = free.t.unwrap();
+    let early_by = 0.04;
+    let with = |margin| Params {
+        t_min_hold_margin: margin,
+        ..params()
+    };
+    // Early by 0.04 s: a margin of 0.05 keeps the plan, 0.03 holds it.
+    assert_eq!(lateral::hold(&with(0.05), &m, free, t + early_by), free);
+    let held = lateral::hold(&with(0.03), &m, free, t + early_by);
+    assert!(held.z > free.z, "{held:?}");
+    assert!((held.t.unwrap() - (t + early_by)).abs() < 1e-9, "{held:?}");
+    // The margin gates the hold; it does not move the hold time.
+    assert_eq!(held, lateral::hold(&p, &m, free, t + early_by));
+}
+
+#[test]
 fn the_balance_cycle_holds_until_t_min_less_the_lead() {
     let m = early();
     // Right-foot support (λ = +1): the mirrored frame is S.
@@ -92,14 +111,20 @@ fn the_balance_cycle_holds_until_t_min_less_the_lead() {
 }
 
 #[test]
-fn the_lead_must_be_finite_and_not_negative() {
-    for lead in [-0.01, f64::NAN] {
+fn the_lead_and_the_margin_must_be_finite_and_not_negative() {
+    for bad in [-0.01, f64::NAN] {
         let p = Params {
             t_min_hold: true,
-            t_min_hold_lead: lead,
+            t_min_hold_lead: bad,
             ..params()
         };
         assert_eq!(p.validate().unwrap_err().key, "t_min_hold_lead");
+        let p = Params {
+            t_min_hold: true,
+            t_min_hold_margin: bad,
+            ..params()
+        };
+        assert_eq!(p.validate().unwrap_err().key, "t_min_hold_margin");
     }
     Params {
         t_min_hold: true,
