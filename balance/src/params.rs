@@ -93,8 +93,8 @@ pub struct Params {
     /// capstep: the lead of `t_min_hold`, s. Default 0.
     pub t_min_hold_lead: f64,
     /// capstep: `t_min_hold` acts only on a plan that reaches s_y more than
-    /// this before the hold time, s: a step after a lateral disturbance, not
-    /// the undisturbed gait, whose steps end a little before `t_min` on
+    /// this before the hold time, s: a step after a lateral disturbance, and
+    /// not most undisturbed steps, which end a little before `t_min` on
     /// early contact. Default 0.
     pub t_min_hold_margin: f64,
     /// capstep: walk V at the robot's own cadence. The nominal stride for V
