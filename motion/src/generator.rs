@@ -243,7 +243,8 @@ impl MotionCore {
                 {
                     if tau > 0.0 {
                         let beta = (dt / tau).min(1.0);
-                        *b += beta * (sign * (m[i] - self.c[i]) - *b);
+                        let bound = self.params.bias_bound();
+                        *b += beta * (sign * (m[i] - self.c[i]) - *b).clamp(-bound, bound);
                         m[i] -= sign * *b;
                     }
                 }

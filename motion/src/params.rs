@@ -37,6 +37,11 @@ pub struct MotionParams {
     pub bias_time: f64,
     /// The same for the lateral offset, s; None (default): `bias_time`.
     pub bias_time_y: Option<f64>,
+    /// Largest step of the offset estimate's innovation, m: a measured
+    /// offset further than this from the estimate counts as this far (a
+    /// Huber update), so that a push's transient offset hardly moves the
+    /// steady one. 0 (default): no limit.
+    pub bias_clamp: f64,
 }
 
 impl Default for MotionParams {
@@ -53,6 +58,7 @@ impl Default for MotionParams {
             goal_from_measured: true,
             bias_time: 0.0,
             bias_time_y: None,
+            bias_clamp: 0.0,
         }
     }
 }
@@ -61,6 +67,15 @@ impl MotionParams {
     /// Time constants of the sagittal and the lateral offset, s.
     pub fn bias_times(&self) -> [f64; 2] {
         [self.bias_time, self.bias_time_y.unwrap_or(self.bias_time)]
+    }
+
+    /// The bound of the offset innovation, m (infinite when `bias_clamp` is 0).
+    pub fn bias_bound(&self) -> f64 {
+        if self.bias_clamp > 0.0 {
+            self.bias_clamp
+        } else {
+            f64::INFINITY
+        }
     }
 
     /// Every value finite and in range; the message names the key.
@@ -80,6 +95,7 @@ impl MotionParams {
             ("min_contact_phase", self.min_contact_phase),
             ("bias_time", self.bias_time),
             ("bias_time_y", self.bias_time_y.unwrap_or(0.0)),
+            ("bias_clamp", self.bias_clamp),
         ];
         for (key, v) in non_negative {
             if !(v.is_finite() && v >= 0.0) {

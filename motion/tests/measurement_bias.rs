@@ -3,6 +3,7 @@
 //! the bias estimate the blend drags the pendulum by ξ·e every cycle and the
 //! inner-loop balance law holds it there with the ZMP; with `bias_time` the
 //! offset is learnt and left out, and the pendulum walks as in open loop.
+//! With `bias_clamp` a push's short, large offset hardly moves the estimate.
 
 use capstep_balance::controller::Balance;
 use capstep_balance::params::Params;
@@ -95,4 +96,77 @@ fn the_sagittal_and_lateral_offsets_have_their_own_time_constants() {
         ..MotionParams::default()
     };
     assert_eq!(p.bias_times(), [0.7, 0.7]);
+}
+
+/// The sagittal offset estimate after `cycles` of a measurement offset by
+/// `e` m, then `after` cycles with none; standing in the inner loop.
+fn bias_after(params: MotionParams, e: f64, cycles: u64) -> f64 {
+    let balance = Balance::new(Params::default()).unwrap();
+    let mut core = MotionCore::new(params, balance, DT, Robot::builtin());
+    let mut last = core.state(Header::default());
+    for k in 0..cycles {
+        let measured = State {
+            c: [last.c[0] + e, last.c[1], last.c[2], last.c[3]],
+            lambda: last.lambda,
+            valid: true,
+            ..State::default()
+        };
+        last = core
+            .step(&MotionInput {
+                header: Header {
+                    k,
+                    t: k as f64 * DT,
+                    stamp_ns: 0,
+                },
+                measured: Some(measured),
+                ..MotionInput::default()
+            })
+            .state;
+    }
+    last.bias[0]
+}
+
+#[test]
+fn a_clamped_innovation_bounds_what_a_push_teaches_the_offset() {
+    let bias_time = 1.0;
+    let beta = DT / bias_time;
+    let free = MotionParams {
+        bias_time,
+        ..MotionParams::default()
+    };
+    let clamp = 0.005;
+    let clamped = MotionParams {
+        bias_clamp: clamp,
+        ..free
+    };
+    // A push: the measurement 5 cm off for 0.2 s (20 cycles).
+    let n = 20;
+    let b_free = bias_after(free, 0.05, n);
+    let b_clamped = bias_after(clamped, 0.05, n);
+    // Unclamped: e (1 − (1 − β)^n) = 9.1 mm; clamped: at most n β clamp = 1 mm.
+    let expected = 0.05 * (1.0 - (1.0 - beta).powi(n as i32));
+    assert!((b_free - expected).abs() < 1e-3, "{b_free} vs {expected}");
+    assert!(b_clamped > 0.0, "{b_clamped}");
+    assert!(b_clamped <= n as f64 * beta * clamp + 1e-12, "{b_clamped}");
+    // A small offset, within the clamp, is learnt as without it.
+    let small_free = bias_after(free, 0.004, n);
+    let small_clamped = bias_after(clamped, 0.004, n);
+    assert!((small_free - small_clamped).abs() < 1e-12);
+}
+
+#[test]
+fn a_steady_offset_beyond_the_clamp_is_still_learnt() {
+    let params = MotionParams {
+        bias_time: 1.0,
+        bias_clamp: 0.005,
+        ..MotionParams::default()
+    };
+    // 1 cm for 8 s: the estimate converges to it.
+    let b = bias_after(params, 0.01, 800);
+    assert!((b - 0.01).abs() < 0.001, "{b}");
+    let bad = MotionParams {
+        bias_clamp: -0.001,
+        ..params
+    };
+    assert!(bad.validate().unwrap_err().contains("bias_clamp"));
 }
