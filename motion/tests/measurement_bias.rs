@@ -9,7 +9,7 @@ use capstep_balance::controller::Balance;
 use capstep_balance::params::Params;
 use capstep_interfaces::messages::{Header, State};
 use capstep_model::robot::Robot;
-use capstep_motion::{MotionCore, MotionInput, MotionParams};
+use capstep_motion::{MotionCore, MotionInput, MotionOutput, MotionParams};
 
 const DT: f64 = 0.01;
 
@@ -27,11 +27,31 @@ fn walk_with_offsets(bias: [f64; 2], e: [f64; 2]) -> (f64, f64) {
         bias_time_y: Some(bias[1]),
         ..MotionParams::default()
     };
+    let (mut zx, mut zy, mut n) = (0.0, 0.0, 0.0);
+    drive(params, e, 800, |t, out| {
+        if t >= 5.0 {
+            zx += out.state.z[0].abs();
+            zy += f64::from(out.state.lambda) * out.state.z[1];
+            n += 1.0;
+        }
+    });
+    (zx / n, zy / n)
+}
+
+/// Runs the motion core alone (the inner loop: no plan given) for `cycles`,
+/// its measurement its own state offset by `e` = (x, y·λ) m, and hands each
+/// cycle's time and output to `each`. Returns the last output.
+fn drive(
+    params: MotionParams,
+    e: [f64; 2],
+    cycles: u64,
+    mut each: impl FnMut(f64, &MotionOutput),
+) -> MotionOutput {
     let balance = Balance::new(Params::default()).unwrap();
     let mut core = MotionCore::new(params, balance, DT, Robot::builtin());
     let mut last = core.state(Header::default());
-    let (mut zx, mut zy, mut n) = (0.0, 0.0, 0.0);
-    for k in 0..800u64 {
+    let mut out = None;
+    for k in 0..cycles {
         let t = k as f64 * DT;
         let l = f64::from(last.lambda);
         let measured = State {
@@ -40,20 +60,17 @@ fn walk_with_offsets(bias: [f64; 2], e: [f64; 2]) -> (f64, f64) {
             valid: true,
             ..State::default()
         };
-        let out = core.step(&MotionInput {
+        let o = core.step(&MotionInput {
             header: Header { k, t, stamp_ns: 0 },
             measured: Some(measured),
             ..MotionInput::default()
         });
-        assert!(out.inner_loop, "no plan given: the inner loop runs");
-        last = out.state;
-        if t >= 5.0 {
-            zx += out.state.z[0].abs();
-            zy += f64::from(out.state.lambda) * out.state.z[1];
-            n += 1.0;
-        }
+        assert!(o.inner_loop, "no plan given: the inner loop runs");
+        last = o.state;
+        each(t, &o);
+        out = Some(o);
     }
-    (zx / n, zy / n)
+    out.expect("at least one cycle")
 }
 
 #[test]
@@ -99,31 +116,9 @@ fn the_sagittal_and_lateral_offsets_have_their_own_time_constants() {
 }
 
 /// The sagittal offset estimate after `cycles` of a measurement offset by
-/// `e` m, then `after` cycles with none; standing in the inner loop.
+/// `e` m along x.
 fn bias_after(params: MotionParams, e: f64, cycles: u64) -> f64 {
-    let balance = Balance::new(Params::default()).unwrap();
-    let mut core = MotionCore::new(params, balance, DT, Robot::builtin());
-    let mut last = core.state(Header::default());
-    for k in 0..cycles {
-        let measured = State {
-            c: [last.c[0] + e, last.c[1], last.c[2], last.c[3]],
-            lambda: last.lambda,
-            valid: true,
-            ..State::default()
-        };
-        last = core
-            .step(&MotionInput {
-                header: Header {
-                    k,
-                    t: k as f64 * DT,
-                    stamp_ns: 0,
-                },
-                measured: Some(measured),
-                ..MotionInput::default()
-            })
-            .state;
-    }
-    last.bias[0]
+    drive(params, [e, 0.0], cycles, |_, _| {}).state.bias[0]
 }
 
 #[test]
