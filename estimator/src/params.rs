@@ -12,8 +12,9 @@ pub struct Params {
     /// is the velocity (N − 1)/2 samples ago, so the lag is (N − 1)/2 cycles
     /// (20 ms for the default 5 at 100 Hz). Default 5.
     pub velocity_window: usize,
-    /// The swing sole counts as on the ground when it is at most this far
-    /// above the support sole (height along z of W), m. Default 0.004.
+    /// Without foot force sensing (`contact_force` 0), the swing sole counts
+    /// as on the ground when it is at most this far above the support sole
+    /// (height along z of W), m. Default 0.004.
     pub touch_height: f64,
     /// The swing sole must have risen this far above the support sole since
     /// the last support exchange before a touch down counts, m. Default 0.01.
@@ -23,8 +24,8 @@ pub struct Params {
     /// the one in the air), m. Default 0.01.
     pub lower_margin: f64,
     /// A lifted swing foot loaded with at least this normal force is on the
-    /// ground (early contact), N; 0 ignores the foot force sensors. Default 40
-    /// (30 % of the robot's weight).
+    /// ground, N; 0 ignores the foot force sensors (then `touch_height`
+    /// decides). Default 40 (30 % of the robot's weight).
     pub contact_force: f64,
     /// Support sign λ before the first exchange when both soles are level:
     /// -1 left-foot support, +1 right-foot support. Default -1.

@@ -20,10 +20,14 @@ pub struct SupportUpdate {
 /// IMU attitude) and Δh = h_swing − h_support, the support passes to the
 /// swing foot when
 /// - it was lifted (Δh > `lift_height` at some cycle since the last
-///   exchange) and is back on the ground: Δh ≤ `touch_height`, or its normal
-///   force reached `contact_force` (early contact), or
-/// - the support sole is above the swing sole by more than `lower_margin`
+///   exchange) and is back on the ground: its normal force reached
+///   `contact_force` — the cycle the motion layer sees the same load — or,
+///   without foot force sensing (`contact_force` 0), Δh ≤ `touch_height`;
+/// - or the support sole is above the swing sole by more than `lower_margin`
 ///   (the assumed support foot is the one in the air).
+///
+/// A height test with force sensing would exchange while the sole is still
+/// descending, cycles before the motion layer does (BENCHMARKS.md).
 ///
 /// Standing on both feet therefore never toggles the support.
 #[derive(Debug, Clone)]
@@ -90,7 +94,12 @@ impl SupportTracker {
         }
         let f = force[swing.index()];
         let loaded = p.contact_force > 0.0 && f.is_finite() && f >= p.contact_force;
-        let exchange = dh < -p.lower_margin || (self.armed && (dh <= p.touch_height || loaded));
+        let landed = if p.contact_force > 0.0 {
+            loaded
+        } else {
+            dh <= p.touch_height
+        };
+        let exchange = dh < -p.lower_margin || (self.armed && landed);
         if exchange {
             self.support = Some(swing);
             self.armed = false;

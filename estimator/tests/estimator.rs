@@ -179,6 +179,12 @@ fn support_exchange_at_touch_down_with_continuous_velocity() {
     for (k, z) in lift.iter().enumerate() {
         let s = (k as f64 / land as f64).min(1.0);
         sc.right = sole(x_end * s, -HIP_Y, *z, yaw_end * s);
+        // The landed foot carries the robot.
+        sc.force = if k >= land {
+            [0.0, 130.0]
+        } else {
+            [130.0, 0.0]
+        };
         let p = p0 + v * (k as f64 * DT);
         sc.trunk = trunk_at(p, UnitQuaternion::identity());
         let st = est.step(&sensors(&r, k as u64, &sc));
@@ -237,23 +243,45 @@ fn a_support_sole_slipping_in_yaw_adds_nothing_to_cdot() {
     }
 }
 
+/// With foot force sensing the load decides the touch-down, the cycle the
+/// motion layer sees it too: a lifted sole back at the ground's height but
+/// unloaded is still in the air, and a loaded one has landed at any height.
+/// Without it (`contact_force` 0) the height decides.
 #[test]
-fn foot_force_detects_an_early_contact_but_is_not_required() {
+fn the_load_decides_the_touch_down_when_the_feet_sense_it() {
     let r = Robot::builtin();
-    let heights = [0.0, 0.02, 0.03, 0.008, 0.008];
-    for (force, want_exchange) in [(60.0, Some(3)), (0.0, None), (f64::NAN, None)] {
-        let mut est = estimator(&r);
+    let heights = [0.0, 0.02, 0.03, 0.008, 0.0, 0.0];
+    let load = |k: usize, at: usize| if k >= at { [90.0, 60.0] } else { [130.0, 0.0] };
+    let kinematic = Params {
+        contact_force: 0.0,
+        ..Params::default()
+    };
+    for (params, loaded_at, want) in [
+        (Params::default(), 3, Some(3)),
+        (Params::default(), 5, Some(5)),
+        (Params::default(), 99, None),
+        (kinematic, 99, Some(4)),
+    ] {
+        let mut est = Estimator::new(r.clone(), params).expect("params");
         let mut sc = standing(&r);
         let mut got = None;
         for (k, z) in heights.iter().enumerate() {
             sc.right = sole(0.0, -HIP_Y, *z, 0.0);
-            sc.force = if k >= 3 { [90.0, force] } else { [130.0, 0.0] };
+            sc.force = load(k, loaded_at);
             let st = est.step(&sensors(&r, k as u64, &sc));
             if st.support_exchange {
                 got.get_or_insert(k);
             }
         }
-        assert_eq!(got, want_exchange, "force {force}");
+        assert_eq!(got, want, "{params:?}, loaded from cycle {loaded_at}");
+    }
+    // A NaN force reading is no load.
+    let mut est = estimator(&r);
+    let mut sc = standing(&r);
+    for (k, z) in heights.iter().enumerate() {
+        sc.right = sole(0.0, -HIP_Y, *z, 0.0);
+        sc.force = [130.0, f64::NAN];
+        assert!(!est.step(&sensors(&r, k as u64, &sc)).support_exchange);
     }
 }
 

@@ -246,6 +246,9 @@ pub struct JointTargets {
     pub q: Legs,
     /// Target joint rates (feed-forward), rad/s.
     pub qd: Legs,
+    /// Feed-forward joint torques, N·m: what the motion needs of each servo
+    /// beyond its position error (inverse dynamics of the commanded motion).
+    pub tau: Legs,
     /// Which motion process produced this: its generation, counted by swaps.
     pub generation: u64,
 }
@@ -277,6 +280,8 @@ pub struct MotionState {
     pub support_pose: [f64; 3],
     /// Last joint targets sent.
     pub q: Legs,
+    /// The joint targets sent one cycle before `q`.
+    pub q_prev: Legs,
     /// True while running the inner (open) loop.
     pub open_loop: bool,
     /// Learnt steady offset of the measured from the motion CoM position
@@ -309,6 +314,11 @@ pub struct GroundTruth {
     pub momentum: [f64; 3],
     /// Whether each foot (left, right) touches the ground.
     pub contact: [bool; 2],
+    /// Centre of pressure of the ground's contact forces on the robot (the
+    /// true ZMP) in W, m; zero while nothing touches.
+    pub cop: [f64; 3],
+    /// Total normal force of the ground on the robot, N.
+    pub ground_force: f64,
     /// True once the robot has fallen (tilt > 45° or CoM below half height).
     pub fallen: bool,
     /// Commanded joint torque of each joint (computed, rapier does not report

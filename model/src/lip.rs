@@ -11,6 +11,9 @@
 //! when c1 ≈ 0, when the discriminant is negative or when the logarithm's
 //! argument would be non-positive.
 
+/// Standard gravity g, m/s²: the C = sqrt(g / h_CoM) of eq. (1).
+pub const GRAVITY: f64 = 9.81;
+
 /// Largest `C·t` evaluated; beyond it `e^{Ct}` would overflow.
 const MAX_CT: f64 = 700.0;
 

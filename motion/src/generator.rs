@@ -46,6 +46,8 @@ pub struct MotionOutput {
 struct Plan {
     z: [f64; 2],
     t: f64,
+    /// Half step time τ of the nominal gait, eq. (15), s.
+    tau: f64,
     f: [f64; 2],
     f_theta: f64,
 }
@@ -81,6 +83,8 @@ pub struct MotionCore {
     /// Support foot pose in W by odometry: x, y, yaw.
     support_pose: [f64; 3],
     q_last: Option<Legs>,
+    /// The joint targets sent one cycle before `q_last`.
+    q_prev: Option<Legs>,
     generation: u64,
     /// Slow mean of the measured minus the motion CoM position (x, and y
     /// mirrored by λ), m: the servo sag and foot tilt the blend leaves out.
@@ -113,6 +117,7 @@ impl MotionCore {
             steps: 0,
             support_pose: [0.0; 3],
             q_last: None,
+            q_prev: None,
             generation: 0,
             bias: [0.0; 2],
         }
@@ -155,6 +160,7 @@ impl MotionCore {
         self.steps = s.steps;
         self.support_pose = s.support_pose;
         self.q_last = Some(s.q);
+        self.q_prev = Some(s.q_prev);
         self.bias = s.bias;
     }
 
@@ -191,6 +197,7 @@ impl MotionCore {
                     && m.c.iter().all(|v| v.is_finite())
             })
             .map(|m| m.c);
+        // The support sole's tilt: the motion is planned in S with level axes.
         let (plan, external) = self.choose_plan(input);
         self.z = plan.z;
         self.t_rem = plan.t.max(0.0);
@@ -229,7 +236,9 @@ impl MotionCore {
                 self.t_since,
                 self.t_rem,
                 dt,
+                plan.tau,
                 self.params.step_height,
+                self.params.touchdown_speed,
             );
             self.t_since += dt;
             self.t_rem = (self.t_rem - dt).max(0.0);
@@ -264,12 +273,32 @@ impl MotionCore {
             }
             None => Legs::default(),
         };
+        let tau = match (self.params.feedforward, self.q_prev, self.q_last) {
+            (true, Some(q0), Some(q1)) => {
+                let side = support_side(self.lambda);
+                let g = capstep_model::lip::GRAVITY;
+                // Targets from before the last exchange were made standing on
+                // the other sole: until two cycles on this one, the static
+                // torques only.
+                let history = if self.t_since < 2.0 * dt + 1e-9 {
+                    [&q, &q, &q]
+                } else {
+                    [&q0, &q1, &q]
+                };
+                self.legs
+                    .robot()
+                    .single_support_torques(history, dt, side, g)
+            }
+            _ => Legs::default(),
+        };
+        self.q_prev = self.q_last;
         self.q_last = Some(q);
         MotionOutput {
             targets: JointTargets {
                 header: input.header,
                 q,
                 qd,
+                tau,
                 generation: self.generation,
             },
             state: self.state(input.header),
@@ -299,6 +328,7 @@ impl MotionCore {
                 Plan {
                     z: p.z,
                     t: p.t_step,
+                    tau: p.tau,
                     f: p.f,
                     f_theta: p.f_theta,
                 },
@@ -308,6 +338,7 @@ impl MotionCore {
                 Plan {
                     z: own.z,
                     t: own.t_used,
+                    tau: own.tau,
                     f: own.f,
                     f_theta: own.f_theta,
                 },
@@ -330,6 +361,7 @@ impl MotionCore {
             steps: self.steps,
             support_pose: self.support_pose,
             q: self.q_last.unwrap_or_default(),
+            q_prev: self.q_prev.unwrap_or_default(),
             open_loop: self.params.open_loop,
             bias: self.bias,
             generation: self.generation,

@@ -22,6 +22,10 @@ impl LegTargets {
         Self { robot, params }
     }
 
+    pub fn robot(&self) -> &Robot {
+        &self.robot
+    }
+
     /// The standing pose as a motion state on the support sole `side`: the
     /// CoM reference point (cx, ċx, cy, ċy) at rest, and the other sole's pose
     /// (x, y, z, yaw), both in S.

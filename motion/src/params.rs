@@ -19,10 +19,20 @@ pub struct MotionParams {
     pub open_loop: bool,
     /// Swing-foot apex height above the ground, m.
     pub step_height: f64,
+    /// Downward speed of the swing foot at the planned touch-down, m/s, so
+    /// that a height error of the real foot moves the touch-down by no more
+    /// than error / speed (the descent of a zero-speed landing flattens out,
+    /// and 1 mm would cost 10 ms).
+    pub touchdown_speed: f64,
     /// A swing foot loaded with more than this is early ground contact, N.
     pub contact_force: f64,
     /// Early contact counts only after this time since the exchange, s.
     pub min_contact_phase: f64,
+    /// Send each servo the torque of the commanded motion (inverse dynamics
+    /// of the robot description in single support) as a feed-forward, so
+    /// that it follows its target without the position error it would need
+    /// to make that torque.
+    pub feedforward: bool,
     /// Forward lean of the trunk, rad (positive pitches the trunk forward).
     pub trunk_pitch: f64,
     /// Place the swing foot relative to the measured CoM predicted to T
@@ -51,8 +61,10 @@ impl Default for MotionParams {
             xi: 0.1,
             open_loop: false,
             step_height: 0.035,
+            touchdown_speed: 0.2,
             contact_force: 40.0,
             min_contact_phase: 0.15,
+            feedforward: true,
             trunk_pitch: 0.0,
             fallback_step_time: 0.5,
             goal_from_measured: true,
@@ -92,6 +104,7 @@ impl MotionParams {
         }
         let non_negative = [
             ("step_height", self.step_height),
+            ("touchdown_speed", self.touchdown_speed),
             ("min_contact_phase", self.min_contact_phase),
             ("bias_time", self.bias_time),
             ("bias_time_y", self.bias_time_y.unwrap_or(0.0)),

@@ -15,9 +15,15 @@ pub struct Axis {
 /// ends at `(goal, 0)` after `t_rem` seconds. When `t_rem <= dt` the segment
 /// ends within this cycle: the state lands on the goal at rest.
 pub fn hermite_step(a: Axis, goal: f64, t_rem: f64, dt: f64) -> Axis {
+    hermite_step_to(a, Axis { p: goal, v: 0.0 }, t_rem, dt)
+}
+
+/// Advances `a` by `dt` along the cubic Hermite segment from `a` to the state
+/// `end` after `t_rem` seconds; within the last cycle the state is `end`.
+pub fn hermite_step_to(a: Axis, end: Axis, t_rem: f64, dt: f64) -> Axis {
     // Also lands when t_rem is not a number: never divide by it.
     if t_rem.partial_cmp(&dt) != Some(std::cmp::Ordering::Greater) {
-        return Axis { p: goal, v: 0.0 };
+        return end;
     }
     let s = dt / t_rem;
     let (s2, s3) = (s * s, s * s * s);
@@ -25,12 +31,15 @@ pub fn hermite_step(a: Axis, goal: f64, t_rem: f64, dt: f64) -> Axis {
     let h00 = 2.0 * s3 - 3.0 * s2 + 1.0;
     let h10 = s3 - 2.0 * s2 + s;
     let h01 = -2.0 * s3 + 3.0 * s2;
+    let h11 = s3 - s2;
     let d00 = 6.0 * s2 - 6.0 * s;
     let d10 = 3.0 * s2 - 4.0 * s + 1.0;
     let d01 = -6.0 * s2 + 6.0 * s;
+    let d11 = 3.0 * s2 - 2.0 * s;
+    let (p, v) = (h00 * a.p + h10 * t_rem * a.v, d00 * a.p + d10 * t_rem * a.v);
     Axis {
-        p: h00 * a.p + h10 * t_rem * a.v + h01 * goal,
-        v: (d00 * a.p + d10 * t_rem * a.v + d01 * goal) / t_rem,
+        p: p + h01 * end.p + h11 * t_rem * end.v,
+        v: (v + d01 * end.p + d11 * t_rem * end.v) / t_rem,
     }
 }
 
@@ -64,20 +73,44 @@ impl SwingFoot {
     }
 
     /// Advances the swing foot by `dt` towards the footstep `(gx, gy, gyaw)` on
-    /// the ground, reached at rest after `t_rem`. The foot rises to
-    /// `step_height` by the middle of the step (`t_since` is the time since the
-    /// support exchange) and comes down to land with zero velocity at `t_rem`.
-    pub fn step(&mut self, goal: [f64; 3], t_since: f64, t_rem: f64, dt: f64, step_height: f64) {
+    /// the ground, reached after `t_rem`, at rest but for its descent at
+    /// `touchdown_speed` (m/s). Vertically the foot rises to `step_height` in
+    /// `half` (s, from the exchange; `t_since` is the time since it), stays
+    /// there while more than `half` is left, and comes down in the last
+    /// `half` to land at `t_rem`: a step that is re-planned longer or shorter
+    /// moves the landing, not the apex.
+    #[allow(clippy::too_many_arguments)]
+    pub fn step(
+        &mut self,
+        goal: [f64; 3],
+        t_since: f64,
+        t_rem: f64,
+        dt: f64,
+        half: f64,
+        step_height: f64,
+        touchdown_speed: f64,
+    ) {
         self.x = hermite_step(self.x, goal[0], t_rem, dt);
         self.y = hermite_step(self.y, goal[1], t_rem, dt);
         self.yaw = hermite_step(self.yaw, goal[2], t_rem, dt);
-        // Vertical: up to the apex by mid-step, then down to the ground at t_rem.
-        let half = 0.5 * (t_since + t_rem);
-        let to_apex = half - t_since;
-        self.z = if to_apex > dt && t_rem > 2.0 * dt {
-            hermite_step(self.z, step_height, to_apex, dt)
+        // Up until the descent, which takes the last `half` (or, in a short
+        // step, starts at its middle).
+        let descent = half.min(0.5 * (t_since + t_rem));
+        let to_apex = (half - t_since).min(t_rem - descent);
+        let to_descent = t_rem - descent;
+        self.z = if to_descent > dt {
+            hermite_step(
+                self.z,
+                step_height,
+                to_apex.max(to_descent.min(dt * 2.0)),
+                dt,
+            )
         } else {
-            hermite_step(self.z, 0.0, t_rem, dt)
+            let touchdown = Axis {
+                p: 0.0,
+                v: -touchdown_speed,
+            };
+            hermite_step_to(self.z, touchdown, t_rem, dt)
         };
     }
 }
@@ -127,7 +160,7 @@ mod tests {
         let mut max_z: f64 = 0.0;
         let mut t = 0.0;
         while t_step - t > 1e-9 {
-            f.step([0.1, -0.16, 0.2], t, t_step - t, dt, h);
+            f.step([0.1, -0.16, 0.2], t, t_step - t, dt, 0.5 * t_step, h, 0.0);
             max_z = max_z.max(f.z.p);
             t += dt;
         }

@@ -74,6 +74,11 @@ pub struct SimConfig {
     pub solver_iterations: usize,
     /// Coulomb friction coefficient between the soles and the ground.
     pub friction: f64,
+    /// Stiffness of the ground: the natural frequency of rapier's contact
+    /// constraint against a fixed body, Hz. Rapier's default, 60 Hz, lets a
+    /// sole carrying the robot sink 1.9 mm into the ground; 500 Hz, 0.03 mm
+    /// (BENCHMARKS.md, "Simulator").
+    pub contact_hz: f64,
     /// Gravitational acceleration g, m/s² (along −z of W).
     pub gravity: f64,
     /// Trunk tilt beyond which the robot counts as fallen, rad.
@@ -102,6 +107,7 @@ impl Default for SimConfig {
             effort: None,
             solver_iterations: 4,
             friction: 1.0,
+            contact_hz: 500.0,
             gravity: 9.81,
             fall_tilt: std::f64::consts::FRAC_PI_4,
             fall_height_fraction: 0.5,
@@ -167,6 +173,11 @@ impl SimConfig {
             self.solver_iterations as f64,
         )?;
         check(nonneg(self.friction), "friction", self.friction)?;
+        check(
+            self.contact_hz.is_finite() && self.contact_hz > 0.0,
+            "contact_hz (Hz)",
+            self.contact_hz,
+        )?;
         check(nonneg(self.gravity), "gravity (m/s²)", self.gravity)?;
         check(
             nonneg(self.drop_height),

@@ -294,7 +294,7 @@ impl Evaluator {
             err <= tol * r[0].hypot(r[1]) && (st - rt).abs() <= tol * rt
         };
         let deadline = at + self.cfg.recover_window;
-        let fell_in_time = self.fell_at.is_some_and(|f| f >= at);
+        let fell_in_time = self.fell_at.is_some_and(|f| f >= at && f <= deadline);
         let after: Vec<&Footstep> = self.steps[before..]
             .iter()
             .filter(|s| s.t > at && s.t <= deadline)

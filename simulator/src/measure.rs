@@ -85,6 +85,35 @@ pub fn foot_contacts(w: &World) -> ([[f64; 3]; 2], [bool; 2]) {
     (imp, touch)
 }
 
+/// Centre of pressure of the ground's normal impulses on the robot in the
+/// last physics step (W, m) and the total normal impulse (N·s); the point is
+/// zero when the impulse is.
+pub fn center_of_pressure(w: &World) -> ([f64; 3], f64) {
+    let mut moment = Vector::ZERO;
+    let mut total: Real = 0.0;
+    for pair in w.physics.narrow_phase.contact_pairs_with(w.ground) {
+        let (robot, first) = if pair.collider1 == w.ground {
+            (pair.collider2, false)
+        } else {
+            (pair.collider1, true)
+        };
+        let pose = *w.physics.colliders[robot].position();
+        for m in pair.solver_manifolds() {
+            for c in m.points.iter() {
+                let local = if first { c.local_p1 } else { c.local_p2 };
+                let p = pose.transform_point(local);
+                moment += p * c.data.impulse;
+                total += c.data.impulse;
+            }
+        }
+    }
+    if total > 0.0 {
+        (v3(moment / total), total as f64)
+    } else {
+        ([0.0; 3], 0.0)
+    }
+}
+
 /// Sum of the contact impulses of the last physics step on every robot
 /// collider, N·s in W.
 pub fn robot_contact_impulse(w: &World) -> [f64; 3] {

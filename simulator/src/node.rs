@@ -488,6 +488,7 @@ fn cycles(
                     .push(monotonic_ns().saturating_sub(jt.header.stamp_ns));
                 input.q = jt.q;
                 input.qd = jt.qd;
+                input.tau = jt.tau;
             }
         }
         if !timing.hold {

@@ -30,6 +30,8 @@ pub struct CycleInput {
     pub q: Legs,
     /// Joint rate targets q̇* (feed-forward), rad/s.
     pub qd: Legs,
+    /// Feed-forward torques τ_ff, N·m, added to each servo's PD torque.
+    pub tau: Legs,
     /// Impulse J on the trunk, N·s in W, applied in the first physics step of the period.
     pub push: Option<[f64; 3]>,
 }
@@ -184,6 +186,7 @@ impl Sim {
         let dt = self.cfg.dt();
         let foot_force = [imp[0][2].max(0.0) / dt, imp[1][2].max(0.0) / dt];
         let (com, momentum) = measure::com_and_momentum(w);
+        let (cop, normal_impulse) = measure::center_of_pressure(w);
         let (foot_pos, foot_quat) = measure::feet(w);
         let trunk_pos = v3(trunk.position().transform_point(w.trunk_reference));
         let trunk_quat = measure::quat(&rot);
@@ -222,21 +225,25 @@ impl Sim {
             foot_quat,
             momentum,
             contact: touch,
+            cop,
+            ground_force: normal_impulse / dt,
             fallen: self.fallen,
             torque: Legs::from_array(torque),
         };
         Observation { sensors, truth }
     }
 
-    /// Commanded torque τ = clamp(kp (q* − q) + kd (q̇* − q̇), ±effort) of the
-    /// targets in force, N·m (rapier does not report the applied torque).
+    /// Commanded torque τ = clamp(kp (q* − q) + kd (q̇* − q̇) + τ_ff, ±effort)
+    /// of the targets in force, N·m (rapier does not report the applied
+    /// torque).
     fn torques(&self, q: &[f64; 12], qd: &[f64; 12]) -> [f64; 12] {
         let qt = self.targets.q.to_array();
         let qdt = self.targets.qd.to_array();
+        let ff = self.targets.tau.to_array();
         let mut tau = [0.0; 12];
         for i in 0..12 {
             let e = self.world.joints[i].effort;
-            let raw = self.cfg.kp * (qt[i] - q[i]) + self.cfg.kd * (qdt[i] - qd[i]);
+            let raw = self.cfg.kp * (qt[i] - q[i]) + self.cfg.kd * (qdt[i] - qd[i]) + ff[i];
             tau[i] = if e > 0.0 { raw.clamp(-e, e) } else { 0.0 };
         }
         tau
@@ -247,7 +254,7 @@ impl Sim {
     /// ([`SimError::BadTargets`]): the caller holds the previous targets, as
     /// servos would. A non-finite push is ignored.
     pub fn step(&mut self, input: &CycleInput) -> Result<Observation, SimError> {
-        if !(input.q.is_finite() && input.qd.is_finite()) {
+        if !(input.q.is_finite() && input.qd.is_finite() && input.tau.is_finite()) {
             return Err(SimError::BadTargets(self.k));
         }
         self.targets = CycleInput {
@@ -343,9 +350,19 @@ impl Sim {
         dp
     }
 
-    /// Sets every joint motor to the targets in force.
+    /// Sets every joint motor to the targets in force. The feed-forward
+    /// torque enters as the target shift τ_ff / kp, which adds exactly τ_ff
+    /// to the motor's kp (q* − q) + kd (q̇* − q̇).
     fn apply_motors(&mut self) {
-        let q = self.targets.q.to_array();
+        let ff = self.targets.tau.to_array();
+        let shift = |i: usize| {
+            if self.cfg.kp > 0.0 {
+                ff[i] / self.cfg.kp
+            } else {
+                0.0
+            }
+        };
+        let q: [f64; 12] = std::array::from_fn(|i| self.targets.q.to_array()[i] + shift(i));
         let qd = self.targets.qd.to_array();
         let (kp, kd) = (self.cfg.kp as Real, self.cfg.kd as Real);
         let Some((mb, _)) = self

@@ -4,10 +4,12 @@
 //!
 //! Solver settings (speed vs accuracy): `num_solver_iterations` substeps per
 //! physics step (config, default 4: about 3× slower than 1, but with 1 the
-//! held robot's trunk drifts 21 mm in 30 s instead of 2.1 mm), Coulomb friction (one friction constraint per contact point,
-//! more accurate than rapier's default "simplified" model), contact skin 0
-//! (no gap between sole and ground), contact recycling off so that every
-//! step recomputes the sole contacts.
+//! held robot's trunk drifts 21 mm in 30 s instead of 2.1 mm), Coulomb
+//! friction (one friction constraint per contact point, more accurate than
+//! rapier's default "simplified" model), contact skin 0 (no gap between sole
+//! and ground), contact recycling off so that every step recomputes the sole
+//! contacts, and the ground's stiffness as the natural frequency of rapier's
+//! contact constraint with a fixed body (config `contact_hz`).
 
 use std::path::Path;
 
@@ -71,26 +73,7 @@ impl World {
         p.num_solver_iterations = cfg.solver_iterations;
         p.friction_model = FrictionModel::Coulomb;
         p.contact_recycling = false;
-        // TEMP-EXPERIMENT
-        let ev = |k: &str| std::env::var(k).ok().and_then(|v| v.parse::<f64>().ok());
-        if let Some(v) = ev("RP_PGS") {
-            p.num_internal_pgs_iterations = v as usize;
-        }
-        if let Some(v) = ev("RP_STAB") {
-            p.num_internal_stabilization_iterations = v as usize;
-        }
-        if ev("RP_FBIAS").is_some() {
-            p.friction_in_bias_pass = true;
-        }
-        if ev("RP_CLUSTER").is_some() {
-            p.contact_clustering = false;
-        }
-        if ev("RP_SIMPLE").is_some() {
-            p.friction_model = FrictionModel::Simplified;
-        }
-        if let Some(v) = ev("RP_WS") {
-            p.warmstart_coefficient = v as Real;
-        }
+        p.static_contact_softness.natural_frequency = cfg.contact_hz as Real;
 
         let options = UrdfLoaderOptions {
             rigid_body_blueprint: RigidBodyBuilder::dynamic().can_sleep(false),

@@ -155,6 +155,7 @@ fn main() {
             .step(&CycleInput {
                 q: out.targets.q,
                 qd: out.targets.qd,
+                tau: out.targets.tau,
                 push,
             })
             .unwrap();

@@ -22,11 +22,13 @@
 //! pitch and knee angles and opposite yaw and roll angles on the two legs.
 
 mod description;
+mod dynamics;
 mod fk;
 mod ik;
 mod urdf;
 
 pub use description::{FootGeometry, JointInfo, JointLimit, Leg, LinkInfo, Robot, STANDING_LEG};
+pub use dynamics::single_support_torques;
 pub use fk::{Fk, LegFk};
 pub use ik::{ClampedIk, IkError, Unreachable, LIMIT_TOL};
 pub use urdf::RobotError;
