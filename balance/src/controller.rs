@@ -42,6 +42,9 @@ pub struct BalanceOutput {
     pub s: [f64; 4],
     /// ZMP offset z = (z_x, z_y) from the support foot centre, eqs. (16), (22), m.
     pub z: [f64; 2],
+    /// Whether z_x, z_y lies on one of its bounds `zmp_x`, `zmp_y`: the
+    /// balance layer spent all the ZMP the foot allows.
+    pub z_at_bound: [bool; 2],
     /// First time the CoM reaches the support-exchange location s_y moving
     /// away from the support foot, eq. (17), s; `None` when it never does.
     pub t: Option<f64>,
@@ -216,6 +219,7 @@ fn standing(p: &Params, lambda: i8) -> BalanceOutput {
         v: [0.0; 3],
         s: n.s,
         z: [0.0; 2],
+        z_at_bound: [false; 2],
         t: None,
         t_used: n.t_step,
         f: [n.s[0], n.s[2]],
@@ -361,6 +365,7 @@ fn cycle_core(
         v,
         s,
         z: [zx + 0.0, zy + 0.0], // + 0.0: no negative zero
+        z_at_bound: [p.zmp_x.contains(&zx), p.zmp_y.contains(&lat.z)],
         t: lat.t,
         t_used,
         f: [fx, fy],

@@ -99,6 +99,7 @@ pub fn step_plan(state: &State, out: &BalanceOutput) -> StepPlan {
         v: out.v,
         s: out.s,
         z: out.z,
+        z_at_bound: out.z_at_bound,
         t_step: out.t_used,
         t_valid: out.t.is_some(),
         f: out.f,

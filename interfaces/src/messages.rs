@@ -221,6 +221,8 @@ pub struct StepPlan {
     pub s: [f64; 4],
     /// ZMP offset z = (zx, zy) from the support foot centre, eqs. (16), (22).
     pub z: [f64; 2],
+    /// Whether zx, zy lies on a bound of the foot (`zmp_x`, `zmp_y`).
+    pub z_at_bound: [bool; 2],
     /// Time until the support exchange T, s, eq. (17). When `t_valid` is false
     /// the CoM never reaches the exchange location and T is the fallback the
     /// controller chose.

@@ -280,14 +280,27 @@ impl MotionCore {
                 // Targets from before the last exchange were made standing on
                 // the other sole: until two cycles on this one, the static
                 // torques only.
-                let history = if self.t_since < 2.0 * dt + 1e-9 {
+                let mode = std::env::var("FF_MODE").unwrap_or_default();
+                let history = if self.t_since < 2.0 * dt + 1e-9 || mode == "static" {
                     [&q, &q, &q]
                 } else {
                     [&q0, &q1, &q]
                 };
-                self.legs
+                let mut tau = self
+                    .legs
                     .robot()
-                    .single_support_torques(history, dt, side, g)
+                    .single_support_torques(history, dt, side, g);
+                match mode.as_str() {
+                    "swing" => *side.of_mut(&mut tau) = Default::default(),
+                    "support" => *side.other().of_mut(&mut tau) = Default::default(),
+                    "noankle" => {
+                        let l = side.of_mut(&mut tau);
+                        l.ankle_pitch = 0.0;
+                        l.ankle_roll = 0.0;
+                    }
+                    _ => {}
+                }
+                tau
             }
             _ => Legs::default(),
         };

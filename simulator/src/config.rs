@@ -72,6 +72,11 @@ pub struct SimConfig {
     /// 4 is rapier's default; 1 is about 3× faster, but the held robot's
     /// trunk then drifts 21 mm in 30 s (2.1 mm with 4).
     pub solver_iterations: usize,
+    /// Projected Gauss–Seidel iterations per substep (rapier's
+    /// `num_internal_pgs_iterations`, default 1). With 1, a sole carrying
+    /// the whole robot turns 6.5 mrad/s and slides 0.35 mm/s under a static
+    /// load; with 4, neither moves (BENCHMARKS.md, "Simulator").
+    pub pgs_iterations: usize,
     /// Coulomb friction coefficient between the soles and the ground.
     pub friction: f64,
     /// Stiffness of the ground: the natural frequency of rapier's contact
@@ -106,6 +111,7 @@ impl Default for SimConfig {
             kd: 4.0,
             effort: None,
             solver_iterations: 4,
+            pgs_iterations: 4,
             friction: 1.0,
             contact_hz: 500.0,
             gravity: 9.81,
@@ -171,6 +177,11 @@ impl SimConfig {
             self.solver_iterations >= 1,
             "solver_iterations",
             self.solver_iterations as f64,
+        )?;
+        check(
+            self.pgs_iterations >= 1,
+            "pgs_iterations",
+            self.pgs_iterations as f64,
         )?;
         check(nonneg(self.friction), "friction", self.friction)?;
         check(

@@ -83,6 +83,8 @@ pub struct PushOutcome {
     pub impulse: [f64; 3],
     pub recovered: bool,
     pub steps_to_recover: Option<usize>,
+    /// Touch-down time of the second footstep of the recovered pair, s.
+    pub recovered_at: Option<f64>,
 }
 
 /// The grade of a run.
@@ -301,11 +303,13 @@ impl Evaluator {
             .collect();
         let pair = after.windows(2).position(|w| good(w[0]) && good(w[1]));
         let recovered = !fell_in_time && pair.is_some();
+        let pair = pair.filter(|_| recovered);
         PushOutcome {
             at,
             impulse,
             recovered,
-            steps_to_recover: if recovered { pair } else { None },
+            steps_to_recover: pair,
+            recovered_at: pair.map(|i| after[i + 1].t),
         }
     }
 }

@@ -8,6 +8,7 @@
 pub mod config;
 pub mod estimate_error;
 pub mod evaluate;
+pub mod gait;
 pub mod measure;
 pub mod node;
 pub mod noise;

@@ -18,12 +18,13 @@ use capstep_interfaces::bus::{Bus, BusError, InstanceName, Publisher, Subscriber
 use capstep_interfaces::config::ConfigError;
 use capstep_interfaces::scenario::Scenario;
 use capstep_interfaces::{
-    exit, Command, CommandRequest, GroundTruth, JointTargets, LogAck, Push, PushRequest, Sensors,
-    State, LOG_LAG,
+    exit, Command, CommandRequest, GroundTruth, JointTargets, LogAck, MotionState, Push,
+    PushRequest, Sensors, State, StepPlan, LOG_LAG,
 };
 
 use crate::estimate_error::EstimateError;
 use crate::evaluate::Evaluator;
+use crate::gait::GaitEvaluator;
 use crate::report::{LatencyReport, PushReport, Report};
 use crate::schedule::Schedule;
 use crate::sim::default_standing;
@@ -155,6 +156,8 @@ pub fn run(args: Args) -> Result<ExitCode, NodeError> {
         push_requests: bus.subscriber()?,
         log_ack: bus.subscriber()?,
         state: bus.polled_subscriber()?,
+        plan: bus.polled_subscriber()?,
+        motion: bus.polled_subscriber()?,
     };
     let ws = bus.waitset()?;
     let waiter = ws.waiter(&[&ports.targets, &ports.log_ack])?;
@@ -196,6 +199,7 @@ pub fn run(args: Args) -> Result<ExitCode, NodeError> {
 
     let wall = timing.t0.elapsed().as_secs_f64();
     let evaluation = std::mem::take(&mut tally.eval).finish();
+    let gait = tally.gait.finish(&evaluation, tally.fall_time);
     let report = Report {
         instance: instance.as_str().to_owned(),
         mode: mode.to_owned(),
@@ -228,6 +232,7 @@ pub fn run(args: Args) -> Result<ExitCode, NodeError> {
         footsteps: evaluation.footsteps,
         velocity: evaluation.velocity,
         estimator: tally.estimate.finish(),
+        gait,
         stopped_by: stopped_by.to_owned(),
     };
     tracing::info!(
@@ -269,6 +274,9 @@ struct Ports {
     log_ack: Subscriber<LogAck>,
     /// The estimator's output, graded against the truth.
     state: Subscriber<State>,
+    /// The balance layer's plan and the motion layer's state, for the gait.
+    plan: Subscriber<StepPlan>,
+    motion: Subscriber<MotionState>,
 }
 
 /// How the loop is paced and when it ends.
@@ -302,6 +310,8 @@ struct Tally {
     footsteps_seen: usize,
     /// The estimator's error, and when the last push was applied, s.
     estimate: EstimateError,
+    /// How closely the robot walks its plan.
+    gait: GaitEvaluator,
     last_push_at: Option<f64>,
 }
 
@@ -498,6 +508,11 @@ fn cycles(
             tally
                 .estimate
                 .observe(&obs.truth, st.as_ref(), since, period);
+            let plan = ports.plan.take_cycle(k).ok().flatten();
+            let motion = ports.motion.take_cycle(k).ok().flatten();
+            tally
+                .gait
+                .observe(t, command.v, plan.as_ref(), motion.as_ref());
         }
         input.push = push;
         obs = match sim.step(&input) {

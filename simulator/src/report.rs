@@ -116,6 +116,10 @@ pub struct Report {
     /// The estimator's RMS error of c against the truth, whole run and after
     /// pushes (see `estimate_error.rs`).
     pub estimator: crate::estimate_error::EstimatorReport,
+    /// How closely the robot walked its plan, per segment of constant
+    /// command, undisturbed cycles only (see `gait.rs`).
+    #[serde(default)]
+    pub gait: Vec<crate::gait::GaitSegment>,
     /// Why the run ended: "duration", "signal", "fell".
     pub stopped_by: String,
 }

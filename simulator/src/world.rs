@@ -4,7 +4,9 @@
 //!
 //! Solver settings (speed vs accuracy): `num_solver_iterations` substeps per
 //! physics step (config, default 4: about 3× slower than 1, but with 1 the
-//! held robot's trunk drifts 21 mm in 30 s instead of 2.1 mm), Coulomb
+//! held robot's trunk drifts 21 mm in 30 s instead of 2.1 mm), PGS
+//! iterations per substep (config, default 4: a loaded sole creeps with
+//! fewer), Coulomb
 //! friction (one friction constraint per contact point, more accurate than
 //! rapier's default "simplified" model), contact skin 0 (no gap between sole
 //! and ground), contact recycling off so that every step recomputes the sole
@@ -74,6 +76,7 @@ impl World {
         p.friction_model = FrictionModel::Coulomb;
         p.contact_recycling = false;
         p.static_contact_softness.natural_frequency = cfg.contact_hz as Real;
+        p.num_internal_pgs_iterations = cfg.pgs_iterations;
 
         let options = UrdfLoaderOptions {
             rigid_body_blueprint: RigidBodyBuilder::dynamic().can_sleep(false),

@@ -426,3 +426,91 @@ fn a_sole_within_the_contact_prediction_distance_is_not_touching() {
     assert_eq!(last.truth.contact, [true, true], "standing on both soles");
     assert!(last.sensors.foot_force.iter().all(|&f| f > 20.0));
 }
+
+/// Joint angles that stand on the left sole alone: the whole-body CoM over
+/// its centre, the right sole `lift` m above the ground.
+fn one_leg_pose(lift: f64) -> capstep_interfaces::Legs {
+    use capstep_model::robot::{Robot, Side};
+    use nalgebra::{Isometry3, Translation3, Vector3};
+    let r = Robot::builtin();
+    let standing = r.fk(&r.standing_pose());
+    let h = standing.com_reference_in_sole(Side::Left).z;
+    let right = standing.other_sole_in_sole(Side::Left);
+    let mut shift = Vector3::zeros();
+    let mut q = r.standing_pose();
+    for _ in 0..20 {
+        // Trunk at `shift` over the left sole; both soles relative to it.
+        let trunk = Isometry3::from(Translation3::from(
+            standing.com_reference_in_sole(Side::Left) + shift,
+        ));
+        let lifted = Translation3::new(0.0, 0.0, lift) * right;
+        q = r
+            .ik(&trunk.inverse(), &(trunk.inverse() * lifted))
+            .expect("reachable");
+        let com = r.fk(&q).com_in_sole(Side::Left);
+        shift.x -= com.x;
+        shift.y -= com.y;
+    }
+    let _ = h;
+    q
+}
+
+#[test]
+fn a_loaded_sole_neither_sinks_nor_slides_nor_turns() {
+    // Standing on the left foot alone, held: it carries the whole weight.
+    let mut sim = new_sim(SimConfig {
+        kp: 1500.0,
+        kd: 10.0,
+        control_hz: 200.0,
+        ..SimConfig::default()
+    });
+    // 1 s to shift the CoM over the left sole, 1 s to lift the right one, 1 s
+    // to settle.
+    let (start, over, end) = (sim.standing(), one_leg_pose(0.0), one_leg_pose(0.03));
+    let blend = |a: &capstep_interfaces::Legs, b: &capstep_interfaces::Legs, s: f64| {
+        let s = s.clamp(0.0, 1.0);
+        let s = s * s * (3.0 - 2.0 * s);
+        let (a, b) = (a.to_array(), b.to_array());
+        capstep_interfaces::Legs::from_array(std::array::from_fn(|i| a[i] + s * (b[i] - a[i])))
+    };
+    for k in 0..600 {
+        let t = k as f64 / 200.0;
+        let q = if t < 1.0 {
+            blend(&start, &over, t)
+        } else {
+            blend(&over, &end, t - 1.0)
+        };
+        sim.step(&CycleInput {
+            q,
+            ..Default::default()
+        })
+        .expect("finite");
+    }
+    let held = CycleInput {
+        q: end,
+        ..Default::default()
+    };
+    let o0 = sim.observe();
+    assert_eq!(o0.truth.contact, [true, false], "on the left foot alone");
+    let mut worst = (0.0f64, 0.0f64, 0.0f64);
+    for _ in 0..1000 {
+        let o = sim.step(&held).expect("finite");
+        let (p0, p) = (o0.truth.foot_pos[0], o.truth.foot_pos[0]);
+        let slide = horizontal_distance(p, p0);
+        let turn = capstep_model::angle::yaw(&o.truth.foot_quat[0])
+            - capstep_model::angle::yaw(&o0.truth.foot_quat[0]);
+        worst = (worst.0.max(slide), worst.1.max(turn.abs()), worst.2.max(-p[2]));
+        if o.sensors.header.k % 100 == 0 {
+            eprintln!("t {:.2} slide {:.5} mm dx {:.5} dy {:.5} turn {:.5} sink {:.4} mm", o.sensors.header.t, slide * 1e3, (p[0]-p0[0])*1e3, (p[1]-p0[1])*1e3, turn*1e3, -p[2]*1e3);
+        }
+        assert!(!o.truth.fallen);
+    }
+    let w = sim.mass() * 9.81;
+    let load = sim.observe().sensors.foot_force[0];
+    assert!((load - w).abs() < 0.02 * w, "left sole carries {load} N of {w} N");
+    // 5 s under the whole weight: below 0.1 mm of sliding, 1 mrad of turn and
+    // 0.1 mm of sinking.
+    assert!(worst.0 < 1e-4, "slid {} m", worst.0);
+    assert!(worst.1 < 1e-3, "turned {} rad", worst.1);
+    assert!(worst.2 < 1e-4, "sank {} m", worst.2);
+}

@@ -1,0 +1,380 @@
+//! How closely the robot walks its plan: the run report's `gait` section.
+//! Pure, fed one cycle at a time, like [`crate::evaluate`].
+//!
+//! Per segment of constant command, after its first `settle` seconds and
+//! outside the recovery from a push (from the push until the footstep that
+//! completes its recovery, or `recover_window` when it is not recovered) and
+//! before a fall:
+//! - the ZMP offset the balance layer spent: mean |z| and the share of cycles
+//!   with z on a bound of the foot (`StepPlan::z_at_bound`);
+//! - the touch-down error: the ground-truth touch-down of each new support
+//!   foot minus the exchange the motion layer planned one cycle before it
+//!   switched (its time then plus `MotionState::t_remaining`);
+//! - early contacts: exchanges more than one cycle before the plan;
+//! - the step-to-step spread of the ground-truth step time and lateral step.
+
+use capstep_interfaces::messages::{MotionState, StepPlan, LAMBDA_LEFT_SUPPORT};
+use serde::{Deserialize, Serialize};
+
+use crate::evaluate::{Evaluation, Footstep};
+
+/// Which cycles count.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GaitConfig {
+    /// Seconds skipped at the start of each segment.
+    pub settle: f64,
+    /// A push not recovered excludes this long after it, s.
+    pub recover_window: f64,
+    /// A touch-down belongs to the exchange planned within this of it, s.
+    pub match_window: f64,
+}
+
+impl Default for GaitConfig {
+    fn default() -> Self {
+        Self {
+            settle: 1.0,
+            recover_window: crate::evaluate::EvalConfig::default().recover_window,
+            match_window: 0.15,
+        }
+    }
+}
+
+/// Median and 95th percentile, nearest rank.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Percentiles {
+    pub p50: f64,
+    pub p95: f64,
+}
+
+/// Mean and standard deviation.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Spread {
+    pub mean: f64,
+    pub std: f64,
+}
+
+/// The gait of one segment of constant command.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct GaitSegment {
+    pub from: f64,
+    pub to: f64,
+    pub commanded: [f64; 3],
+    /// Control cycles counted.
+    pub cycles: usize,
+    /// Mean |z| (x, y), m.
+    pub zmp_abs_mean: [f64; 2],
+    /// Share of the cycles with z (x, y) on a bound, 1.
+    pub zmp_at_bound: [f64; 2],
+    /// Support exchanges counted.
+    pub exchanges: usize,
+    /// Ground-truth touch-down minus planned exchange, ms: the median, and
+    /// the 95th percentile of its magnitude.
+    pub touchdown_error_ms: Option<Percentiles>,
+    /// Exchanges more than one cycle before the plan.
+    pub early_contacts: usize,
+    /// Ground-truth step time (touch-down to touch-down), s.
+    pub step_time: Option<Spread>,
+    /// Standard deviation of the lateral step |F_y| taken (ground truth), m.
+    pub step_y_std: Option<f64>,
+}
+
+/// One cycle as the gait sees it.
+#[derive(Debug, Clone, Copy)]
+struct Cycle {
+    t: f64,
+    v: [f64; 3],
+    z: Option<([f64; 2], [bool; 2])>,
+}
+
+/// A support exchange of the motion layer.
+#[derive(Debug, Clone, Copy)]
+struct Exchange {
+    t: f64,
+    /// The exchange time planned one cycle before, s.
+    planned: f64,
+    early: bool,
+    /// The new support foot: 0 left, 1 right.
+    foot: usize,
+}
+
+/// Collects the cycles; [`GaitEvaluator::finish`] grades them.
+#[derive(Debug, Clone, Default)]
+pub struct GaitEvaluator {
+    cfg: GaitConfig,
+    cycles: Vec<Cycle>,
+    exchanges: Vec<Exchange>,
+    last_motion: Option<MotionState>,
+    period: f64,
+}
+
+impl GaitEvaluator {
+    pub fn new(cfg: GaitConfig) -> Self {
+        Self {
+            cfg,
+            ..Self::default()
+        }
+    }
+
+    /// Cycle `t` (s) under command `v`, with the balance layer's plan and the
+    /// motion layer's state of that cycle when they arrived.
+    pub fn observe(
+        &mut self,
+        t: f64,
+        v: [f64; 3],
+        plan: Option<&StepPlan>,
+        motion: Option<&MotionState>,
+    ) {
+        let z = plan.filter(|p| p.valid).map(|p| (p.z, p.z_at_bound));
+        self.cycles.push(Cycle { t, v, z });
+        let Some(m) = motion else { return };
+        if let Some(prev) = self.last_motion {
+            let dt = t - prev.header.t;
+            if dt > 0.0 {
+                self.period = dt;
+            }
+            if m.lambda != prev.lambda {
+                self.exchanges.push(Exchange {
+                    t,
+                    planned: t + prev.t_remaining,
+                    early: prev.t_remaining > self.period + 1e-9,
+                    foot: if m.lambda == LAMBDA_LEFT_SUPPORT { 0 } else { 1 },
+                });
+            }
+        }
+        self.last_motion = Some(*m);
+    }
+
+    /// The gait per command segment, given the run's grade (footsteps,
+    /// pushes) and the time it fell, if it did.
+    pub fn finish(&self, eval: &Evaluation, fell_at: Option<f64>) -> Vec<GaitSegment> {
+        let disturbed = |t: f64| {
+            fell_at.is_some_and(|f| t >= f - self.cfg.settle)
+                || eval.pushes.iter().any(|p| {
+                    let end = p.recovered_at.unwrap_or(p.at + self.cfg.recover_window);
+                    t >= p.at && t <= end
+                })
+        };
+        let mut out = Vec::new();
+        let mut start = 0;
+        while start < self.cycles.len() {
+            let v = self.cycles[start].v;
+            let end = self.cycles[start..]
+                .iter()
+                .position(|c| c.v != v)
+                .map_or(self.cycles.len(), |n| start + n);
+            let (from, to) = (self.cycles[start].t, self.cycles[end - 1].t);
+            let counts = |t: f64| t >= from + self.cfg.settle && t <= to && !disturbed(t);
+            let cycles: Vec<&Cycle> = self.cycles[start..end]
+                .iter()
+                .filter(|c| counts(c.t))
+                .collect();
+            out.push(self.segment(eval, [from, to], v, &cycles, &counts));
+            start = end;
+        }
+        out
+    }
+
+    fn segment(
+        &self,
+        eval: &Evaluation,
+        [from, to]: [f64; 2],
+        commanded: [f64; 3],
+        cycles: &[&Cycle],
+        counts: &dyn Fn(f64) -> bool,
+    ) -> GaitSegment {
+        let mut abs = [0.0; 2];
+        let mut bound = [0.0; 2];
+        let mut n = 0.0;
+        for (z, at) in cycles.iter().filter_map(|c| c.z) {
+            for a in 0..2 {
+                abs[a] += z[a].abs();
+                bound[a] += f64::from(u8::from(at[a]));
+            }
+            n += 1.0;
+        }
+        let mean = |x: [f64; 2]| if n > 0.0 { x.map(|s| s / n) } else { [0.0; 2] };
+        let exchanges: Vec<&Exchange> = self.exchanges.iter().filter(|e| counts(e.t)).collect();
+        let errors: Vec<f64> = exchanges
+            .iter()
+            .filter_map(|e| nearest_touchdown(&eval.footsteps, e, self.cfg.match_window))
+            .map(|td| td * 1e3)
+            .collect();
+        let steps: Vec<&Footstep> = eval.footsteps.iter().filter(|s| counts(s.t)).collect();
+        let times: Vec<f64> = steps.iter().filter_map(|s| s.step_time).collect();
+        let widths: Vec<f64> = steps.iter().map(|s| s.step[1].abs()).collect();
+        GaitSegment {
+            from,
+            to,
+            commanded,
+            cycles: cycles.len(),
+            zmp_abs_mean: mean(abs),
+            zmp_at_bound: mean(bound),
+            exchanges: exchanges.len(),
+            touchdown_error_ms: (!errors.is_empty()).then(|| Percentiles {
+                p50: nearest_rank(&errors, 0.5),
+                p95: nearest_rank(&errors.iter().map(|e| e.abs()).collect::<Vec<_>>(), 0.95),
+            }),
+            early_contacts: exchanges.iter().filter(|e| e.early).count(),
+            step_time: spread(&times),
+            step_y_std: spread(&widths).map(|s| s.std),
+        }
+    }
+}
+
+/// The touch-down of the exchange's new support foot nearest its plan, minus
+/// the plan, s.
+fn nearest_touchdown(steps: &[Footstep], e: &Exchange, window: f64) -> Option<f64> {
+    steps
+        .iter()
+        .filter(|s| s.foot == e.foot)
+        .map(|s| s.t - e.planned)
+        .filter(|d| d.abs() <= window)
+        .min_by(|a, b| a.abs().total_cmp(&b.abs()))
+}
+
+/// Nearest-rank percentile of unsorted `x` (not empty).
+fn nearest_rank(x: &[f64], p: f64) -> f64 {
+    let mut v = x.to_vec();
+    v.sort_by(f64::total_cmp);
+    let r = ((p * v.len() as f64).ceil() as usize).clamp(1, v.len());
+    v[r - 1]
+}
+
+fn spread(x: &[f64]) -> Option<Spread> {
+    if x.is_empty() {
+        return None;
+    }
+    let n = x.len() as f64;
+    let mean = x.iter().sum::<f64>() / n;
+    let var = x.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / n;
+    Some(Spread {
+        mean,
+        std: var.sqrt(),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::evaluate::PushOutcome;
+    use capstep_interfaces::messages::Header;
+
+    fn motion(t: f64, lambda: i8, t_remaining: f64) -> MotionState {
+        MotionState {
+            header: Header {
+                k: (t * 200.0).round() as u64,
+                t,
+                stamp_ns: 0,
+            },
+            lambda,
+            t_remaining,
+            ..MotionState::default()
+        }
+    }
+
+    fn plan(z: [f64; 2], at: [bool; 2]) -> StepPlan {
+        StepPlan {
+            z,
+            z_at_bound: at,
+            valid: true,
+            ..StepPlan::default()
+        }
+    }
+
+    /// A walk on the spot with 0.3 s steps: the motion plans each exchange
+    /// 0.3 s after the last; the ground-truth foot lands `late` s after it
+    /// (every 4th step also `jitter` s more), and every 5th exchange comes
+    /// two cycles early.
+    fn walk(late: f64, jitter: f64) -> (GaitEvaluator, Evaluation) {
+        let dt = 0.005;
+        let mut g = GaitEvaluator::new(GaitConfig::default());
+        let mut footsteps = Vec::new();
+        let mut next = 0.3;
+        let mut lambda = LAMBDA_LEFT_SUPPORT;
+        let mut n = 0;
+        for k in 0..2000u64 {
+            let t = k as f64 * dt;
+            let early = n % 5 == 4;
+            let switch_at = if early { next - 2.0 * dt } else { next };
+            if t >= switch_at - 1e-9 {
+                lambda = -lambda;
+                let foot = if lambda == LAMBDA_LEFT_SUPPORT { 0 } else { 1 };
+                let j = if n % 4 == 3 { jitter } else { 0.0 };
+                let td = next + late + j;
+                footsteps.push(Footstep {
+                    t: td,
+                    foot,
+                    step: [0.0, if foot == 0 { 0.18 } else { -0.18 }],
+                    step_time: Some(0.3 + j),
+                });
+                next += 0.3;
+                n += 1;
+            }
+            let z = if k % 10 == 0 { [0.07, 0.0] } else { [0.01, -0.005] };
+            let at = [k % 10 == 0, false];
+            g.observe(t, [0.0; 3], Some(&plan(z, at)), Some(&motion(t, lambda, next - t - dt)));
+        }
+        let eval = Evaluation {
+            steps: footsteps.len(),
+            velocity: vec![],
+            pushes: vec![],
+            footsteps,
+        };
+        (g, eval)
+    }
+
+    #[test]
+    fn a_walk_on_plan_has_zero_touchdown_error_and_the_zmp_it_spent() {
+        let (g, eval) = walk(0.0, 0.0);
+        let seg = &g.finish(&eval, None)[0];
+        // 10 s, the first second skipped.
+        assert_eq!(seg.cycles, 1800);
+        assert!((seg.zmp_abs_mean[0] - (0.1 * 0.07 + 0.9 * 0.01)).abs() < 1e-12);
+        assert!((seg.zmp_abs_mean[1] - 0.9 * 0.005).abs() < 1e-12);
+        assert_eq!(seg.zmp_at_bound, [0.1, 0.0]);
+        let td = seg.touchdown_error_ms.unwrap();
+        assert!(td.p50.abs() < 1e-9 && td.p95.abs() < 1e-9, "{td:?}");
+        // Every fifth exchange was two cycles early.
+        assert_eq!(seg.early_contacts * 5, seg.exchanges);
+        let st = seg.step_time.unwrap();
+        assert!((st.mean - 0.3).abs() < 1e-12 && st.std < 1e-12);
+        assert!(seg.step_y_std.unwrap() < 1e-12);
+    }
+
+    #[test]
+    fn late_touchdowns_and_irregular_steps_are_measured() {
+        let (g, eval) = walk(0.004, 0.02);
+        let seg = &g.finish(&eval, None)[0];
+        let td = seg.touchdown_error_ms.unwrap();
+        assert!((td.p50 - 4.0).abs() < 1e-6, "{td:?}");
+        // A quarter of the steps land 24 ms late.
+        assert!((td.p95 - 24.0).abs() < 1e-6, "{td:?}");
+        // Step times 0.3 and 0.32 in 3:1: std = 0.02 · √(3/16).
+        let st = seg.step_time.unwrap();
+        assert!((st.std - 0.02 * (3.0f64 / 16.0).sqrt()).abs() < 1e-3, "{st:?}");
+    }
+
+    #[test]
+    fn push_recoveries_and_a_fall_are_left_out() {
+        let (g, mut eval) = walk(0.0, 0.0);
+        eval.pushes = vec![
+            PushOutcome {
+                at: 3.0,
+                impulse: [0.0; 3],
+                recovered: true,
+                steps_to_recover: Some(2),
+                recovered_at: Some(4.0),
+            },
+            PushOutcome {
+                at: 6.0,
+                impulse: [0.0; 3],
+                recovered: false,
+                steps_to_recover: None,
+                recovered_at: None,
+            },
+        ];
+        // Counted: [1, 3), (4, 6) and nothing from the fall at 9.5 less 1 s.
+        let seg = &g.finish(&eval, Some(9.5))[0];
+        assert_eq!(seg.cycles, 400 + 399);
+    }
+}
