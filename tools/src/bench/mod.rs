@@ -114,6 +114,7 @@ fn launch_args(instance: &str, duration: f64, report: PathBuf, realtime: bool) -
         lockstep: !realtime,
         realtime,
         log: None,
+        foxglove: None,
         report: Some(report),
         instance: Some(instance.to_owned()),
     }

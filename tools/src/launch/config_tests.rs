@@ -155,6 +155,7 @@ fn settings() -> RunSettings {
         duration: Some(1.5),
         sim_report: PathBuf::from("/tmp/r.json"),
         log: None,
+        foxglove: None,
         nodes: ["simulator", "estimator", "balance", "motion", "logger"]
             .map(String::from)
             .to_vec(),

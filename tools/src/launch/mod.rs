@@ -77,6 +77,11 @@ pub struct LaunchArgs {
     /// MCAP log of every topic (written by the logger process).
     #[arg(long, value_name = "FILE.mcap")]
     pub log: Option<PathBuf>,
+    /// Serve every topic live to Foxglove (WebSocket, from the logger
+    /// process) on HOST:PORT [default address: 127.0.0.1:8765].
+    #[arg(long, value_name = "ADDR", num_args = 0..=1,
+          default_missing_value = crate::logger::live::DEFAULT_ADDR)]
+    pub foxglove: Option<String>,
     /// Where to write the run report [default: a file in the temp directory].
     #[arg(long, value_name = "FILE.json")]
     pub report: Option<PathBuf>,
@@ -150,6 +155,9 @@ pub fn main(args: LaunchArgs) -> anyhow::Result<ExitCode> {
             "log",
             format!("no such directory: {}", bad.display()),
         ));
+    }
+    if let Some(a) = &args.foxglove {
+        crate::logger::live::parse_addr(a).map_err(|e| bad_flag("foxglove", e))?;
     }
     if let Some(i) = &args.instance {
         if !config::valid_name(i) {

@@ -1,6 +1,6 @@
 //! Which of the launcher's standard flags each `capstep node <name>`
 //! accepts. The logger (`LOGGER`) is started only when the run has a log
-//! file (`log` or `--log`). Every node gets `--instance`; the rest only where the node's
+//! file (`log` or `--log`) or a live view (`--foxglove`). Every node gets `--instance`; the rest only where the node's
 //! command line has them, so that clap does not reject an unknown flag. A
 //! node not listed here gets `--instance` and `--params-json`. Every value
 //! is also in the child's environment (`CAPSTEP_*`, see `plan`).
@@ -21,8 +21,9 @@ pub enum Flag {
     BalanceParamsJson,
     /// `--scenario`, `--duration`, `--report`: the run itself.
     Run,
-    /// `--log FILE.mcap --launch-file F [--scenario S]` and `--params
-    /// LAYER=JSON` per process with params: what the logger records.
+    /// `--log FILE.mcap [--foxglove ADDR] --console-stdin --launch-file F
+    /// [--scenario S]` and `--params LAYER=JSON` per layer with params: what
+    /// the logger records and serves.
     Log,
 }
 
@@ -37,7 +38,7 @@ pub fn flags_of(name: &str) -> &'static [Flag] {
         "simulator" => &[ControlHz, PhysicsHz, Mode, ParamsJson, Run],
         "motion" => &[ControlHz, Mode, ParamsJson, BalanceParamsJson],
         "estimator" => &[ParamsJson],
-        "logger" => &[ControlHz, PhysicsHz, Mode, Log],
+        "logger" => &[ControlHz, PhysicsHz, Mode, ParamsJson, Log],
         _ => &[ParamsJson],
     }
 }

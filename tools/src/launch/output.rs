@@ -4,7 +4,7 @@
 //! few seconds otherwise), without the two garbling each other.
 
 use std::io::{BufRead, BufReader, IsTerminal, Read, Write};
-use std::sync::mpsc::Sender;
+use std::sync::mpsc::{sync_channel, Receiver, Sender, SyncSender};
 use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
@@ -23,7 +23,16 @@ pub struct Console {
     last_plain: Mutex<Option<Instant>>,
     /// Serialises writes so lines of two children never interleave.
     lock: Mutex<()>,
+    /// Every line shown, as JSON for the logger's stdin (`--console-stdin`),
+    /// once [`Console::expect_input`] was called; the lines wait in the
+    /// queue until the logger's stdin is attached.
+    tee: Mutex<Option<SyncSender<String>>>,
+    tee_rx: Mutex<Option<Receiver<String>>>,
 }
+
+/// Lines the console queues for the logger before it starts or while it is
+/// busy; more are dropped (the console itself shows every one).
+const TEE_QUEUE: usize = 8192;
 
 /// Interval of the plain status line when stderr is not a TTY.
 pub const PLAIN_STATUS_EVERY: Duration = Duration::from_secs(3);
@@ -46,7 +55,46 @@ impl Console {
             color_err: tty,
             last_plain: Mutex::new(None),
             lock: Mutex::new(()),
+            tee: Mutex::new(None),
+            tee_rx: Mutex::new(None),
         })
+    }
+
+    /// From now on, every line shown is also queued for a logger's stdin.
+    pub fn expect_input(&self) {
+        let (tx, rx) = sync_channel(TEE_QUEUE);
+        *self.tee.lock().unwrap_or_else(|e| e.into_inner()) = Some(tx);
+        *self.tee_rx.lock().unwrap_or_else(|e| e.into_inner()) = Some(rx);
+    }
+
+    /// Writes the queued and all later lines to `input` (the logger's
+    /// stdin) on a thread of its own, until it closes.
+    pub fn attach_input(&self, mut input: impl Write + Send + 'static) {
+        let Some(rx) = self.tee_rx.lock().unwrap_or_else(|e| e.into_inner()).take() else {
+            return;
+        };
+        let _ = std::thread::Builder::new()
+            .name("console-tee".into())
+            .spawn(move || {
+                for line in rx {
+                    if writeln!(input, "{line}").and_then(|()| input.flush()).is_err() {
+                        break;
+                    }
+                }
+            });
+    }
+
+    fn tee(&self, name: &str, stderr: bool, line: &str) {
+        if let Some(tx) = &*self.tee.lock().unwrap_or_else(|e| e.into_inner()) {
+            let msg = crate::logger::console::ConsoleLine {
+                name: name.to_owned(),
+                stderr,
+                line: line.to_owned(),
+            };
+            if let Ok(j) = serde_json::to_string(&msg) {
+                let _ = tx.try_send(j);
+            }
+        }
     }
 
     fn prefix(&self, name: &str, index: usize, color: bool) -> String {
@@ -59,6 +107,7 @@ impl Console {
 
     /// Writes one line of child `name` to the launcher's stdout or stderr.
     pub fn child_line(&self, name: &str, index: usize, to_stderr: bool, line: &str) {
+        self.tee(name, to_stderr, line);
         let _g = self.lock.lock().unwrap_or_else(|e| e.into_inner());
         let write = || {
             if to_stderr {
@@ -77,6 +126,7 @@ impl Console {
 
     /// A message of the launcher itself, on stderr.
     pub fn note(&self, msg: &str) {
+        self.tee("launch", true, msg);
         let _g = self.lock.lock().unwrap_or_else(|e| e.into_inner());
         let write = || {
             let _ = writeln!(std::io::stderr().lock(), "capstep launch: {msg}");

@@ -45,6 +45,12 @@ impl LayerParams for capstep_estimator::Params {
     }
 }
 
+impl LayerParams for crate::logger::LoggerParams {
+    fn check(&self) -> Result<(), String> {
+        self.validate()
+    }
+}
+
 impl LayerParams for capstep_motion::MotionParams {
     fn check(&self) -> Result<(), String> {
         self.validate()
@@ -99,6 +105,7 @@ pub const REGISTRY: &[(&str, Validator)] = &[
     ("estimator", validate_as::<capstep_estimator::Params>),
     ("balance", validate_as::<capstep_balance::Params>),
     ("motion", validate_as::<capstep_motion::MotionParams>),
+    ("logger", validate_as::<crate::logger::LoggerParams>),
 ];
 
 /// The validator registered for a process name, if any.

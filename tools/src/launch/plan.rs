@@ -41,8 +41,11 @@ pub struct RunSettings {
     pub duration: Option<f64>,
     /// Where the simulator writes its report.
     pub sim_report: PathBuf,
-    /// MCAP log of the run; without one the logger is not started.
+    /// MCAP log of the run; without one (and without `foxglove`) the logger
+    /// is not started.
     pub log: Option<PathBuf>,
+    /// Address of the live view (`capstep launch --foxglove`), served by the logger.
+    pub foxglove: Option<String>,
     /// The `capstep node` subcommands of this executable; a process without
     /// `program` must name one. Empty: not checked.
     pub nodes: Vec<String>,
@@ -61,6 +64,8 @@ pub struct Planned {
     pub wait_ready: bool,
     /// Real-time scheduling, applied by the launcher after the spawn.
     pub rt: super::rt::RtSpec,
+    /// Its stdin gets the console's lines (the logger, `--console-stdin`).
+    pub console_input: bool,
 }
 
 impl Planned {
@@ -85,7 +90,7 @@ pub fn plan(
 ) -> Result<Vec<Planned>, ConfigError> {
     let mut out = Vec::new();
     for p in cfg.enabled() {
-        if p.name == LOGGER && run.log.is_none() {
+        if p.name == LOGGER && run.log.is_none() && run.foxglove.is_none() {
             continue;
         }
         out.push(plan_one(cfg, run, exe, p)?);
@@ -135,6 +140,7 @@ fn plan_one(
             ),
         });
     }
+    let mut console_input = false;
     let (program, mut args, is_node) = match &p.program {
         None => (
             exe.to_owned(),
@@ -183,12 +189,21 @@ fn plan_one(
                     if let Some(l) = &run.log {
                         push("--log", Some(l.display().to_string()));
                     }
+                    if let Some(a) = &run.foxglove {
+                        push("--foxglove", Some(a.clone()));
+                    }
+                    push("--console-stdin", None);
+                    console_input = true;
                     push("--launch-file", Some(cfg.file.clone()));
                     if let Some(s) = &run.scenario {
                         push("--scenario", Some(s.display().to_string()));
                     }
+                    // The layers' params, as they ran (the logger's own
+                    // come with --params-json).
                     for q in cfg.enabled() {
-                        if let Some(j) = &q.params {
+                        if let Some(j) = q.params.as_ref().filter(|_| {
+                            crate::logger::meta::LAYERS.contains(&q.name.as_str())
+                        }) {
                             push("--params", Some(format!("{}={j}", q.name)));
                         }
                     }
@@ -214,6 +229,7 @@ fn plan_one(
         is_node,
         wait_ready: p.name != SIMULATOR && p.wait_ready.unwrap_or(is_node),
         rt,
+        console_input,
     })
 }
 

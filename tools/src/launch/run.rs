@@ -83,6 +83,7 @@ fn run_settings(cfg: &LaunchConfig, args: &LaunchArgs) -> RunSettings {
         duration: args.duration.or(cfg.duration),
         sim_report,
         log: args.log.clone().or_else(|| cfg.log.clone()),
+        foxglove: args.foxglove.clone(),
         nodes: node_names(),
     }
 }
@@ -107,6 +108,10 @@ pub fn run(cfg: LaunchConfig, args: LaunchArgs) -> anyhow::Result<ExitCode> {
         signal_hook::flag::register(sig, stop.clone())?;
     }
     let console = Console::new();
+    if planned.iter().any(|p| p.console_input) {
+        // The logger records what the console shows (`/log`).
+        console.expect_input();
+    }
     console.note(&format!(
         "launch file {}; instance '{instance}', {} mode, control {} Hz, physics {} Hz",
         cfg.file,

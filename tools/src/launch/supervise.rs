@@ -95,7 +95,11 @@ pub fn spawn(
     }
     cmd.args(&p.args)
         .envs(&p.env)
-        .stdin(Stdio::null())
+        .stdin(if p.console_input {
+            Stdio::piped()
+        } else {
+            Stdio::null()
+        })
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .process_group(0);
@@ -116,6 +120,9 @@ pub fn spawn(
         });
     }
     let mut child = cmd.spawn()?;
+    if let Some(input) = child.stdin.take() {
+        console.attach_input(input);
+    }
     for w in super::rt::apply(&p.rt, child.id()) {
         console.note(&format!("{}: {w}", p.name));
     }

@@ -187,6 +187,7 @@ mod tests {
             duration: None,
             sim_report: "r.json".into(),
             log: None,
+            foxglove: None,
             nodes: Vec::new(),
         };
         let mut p = super::super::plan::plan(&cfg, &settings, std::path::Path::new("/bin/sh"))

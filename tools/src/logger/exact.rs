@@ -38,11 +38,6 @@ pub const CANONICAL_NAN: u64 = 0x7ff8_0000_0000_0000;
 /// Prefix of a NaN with other bits: `NaN:0x7ff8000000000001`.
 pub const NAN_BITS_PREFIX: &str = "NaN:0x";
 
-/// The JSON-schema `pattern` of one element of the string form: a JSON
-/// number, or one of the tokens.
-pub const PATTERN: &str =
-    "^(-?(0|[1-9][0-9]*)(\\.[0-9]+)?([eE][-+]?[0-9]+)?|NaN|Infinity|-Infinity|NaN:0x[0-9a-f]{16})$";
-
 /// The token of a non-finite value; `None` for a finite one.
 pub fn token(v: f64) -> Option<String> {
     if v.is_finite() {
@@ -186,12 +181,17 @@ fn stringify(v: &mut Value) {
     }
 }
 
-/// Decodes a message written by [`to_json`], bit-exactly.
-pub fn from_json<T: DeserializeOwned>(data: &[u8]) -> Result<T, String> {
+/// Decodes a message written by [`to_json`], bit-exactly. A field the log
+/// does not have (a message that gained a field after the log was written)
+/// takes its value from `T::default()`; a field `T` no longer has is ignored.
+pub fn from_json<T: DeserializeOwned + Serialize + Default>(data: &[u8]) -> Result<T, String> {
     match serde_json::from_slice::<T>(data) {
         Ok(m) => Ok(m),
         Err(plain) => {
-            let v: Value = serde_json::from_slice(data).map_err(|e| e.to_string())?;
+            let mut v: Value = serde_json::from_slice(data).map_err(|e| e.to_string())?;
+            if let Ok(d) = serde_json::to_value(T::default()) {
+                v = over_defaults(v, d);
+            }
             T::deserialize(Exact(&v)).map_err(|e| {
                 let hint = if data.windows(4).any(|w| w == b"null") {
                     " (a null: a NaN or ±∞ that an older capstep logged without its value)"
@@ -201,6 +201,28 @@ pub fn from_json<T: DeserializeOwned>(data: &[u8]) -> Result<T, String> {
                 format!("{e}{hint} [as plain JSON: {plain}]")
             })
         }
+    }
+}
+
+/// `logged` with every field it lacks taken from `default` (both the JSON
+/// of one message type); a logged `<name>!` replaces the default `<name>`.
+fn over_defaults(logged: Value, default: Value) -> Value {
+    match (logged, default) {
+        (Value::Object(l), Value::Object(mut d)) => {
+            for (k, x) in l {
+                let base = k.strip_suffix(SUFFIX).unwrap_or(&k).to_owned();
+                match d.remove(&base) {
+                    Some(dx) if base == k => {
+                        d.insert(k, over_defaults(x, dx));
+                    }
+                    _ => {
+                        d.insert(k, x);
+                    }
+                }
+            }
+            Value::Object(d)
+        }
+        (l, _) => l,
     }
 }
 

@@ -3,7 +3,8 @@
 //! layer's core exactly.
 //!
 //! - `capstep`: version, git commit, rapier3d's dependency lines (version and
-//!   feature set), instance, mode, rates, encoding.
+//!   feature set), instance, mode, rates (control, physics, display),
+//!   encoding.
 //! - `capstep.launch`, `capstep.scenario`: file name and text, as run.
 //! - `capstep.params`: each layer's parameters as JSON (`estimator`,
 //!   `balance`, `motion`, `simulator`), or `default` when the layer ran with
@@ -46,6 +47,8 @@ pub struct RunFacts {
     pub mode: String,
     pub control_hz: f64,
     pub physics_hz: f64,
+    /// Rate of the display topics (`/tf`, `/markers`), Hz.
+    pub display_hz: f64,
     /// The launch file's name and text.
     pub launch: Option<(String, String)>,
     pub scenario: Option<(String, String)>,
@@ -119,9 +122,10 @@ impl RunFacts {
             (s("mode"), self.mode.clone()),
             (s("control_hz"), self.control_hz.to_string()),
             (s("physics_hz"), self.physics_hz.to_string()),
+            (s("display_hz"), self.display_hz.to_string()),
             (
                 s("encoding"),
-                s("jsonschema+json (serde_json, float_roundtrip)"),
+                s("capstep topics: ros2msg + cdr (little endian, serde); foxglove topics: protobuf (Foxglove SDK)"),
             ),
             (s("log_time"), s("sim time of the cycle, ns")),
         ]);

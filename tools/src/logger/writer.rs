@@ -1,8 +1,7 @@
-//! The MCAP file of a run: one channel per bus topic (`/<topic>`, schema
-//! `capstep.<Type>`, jsonschema + json, see [`super::schema`]) plus the viewer
-//! channels, zstd chunks closed at least every [`FLUSH_EVERY`] of wall time,
-//! per-topic counts with the cycle gaps seen, and a `capstep.counts` metadata
-//! record written when the file is finalized.
+//! The MCAP file of a run: the channels it is given (see [`super::channels`]),
+//! zstd chunks closed at least every [`FLUSH_EVERY`] of wall time or of sim
+//! time, and a `capstep.counts` metadata record with the per-topic counts
+//! (and the cycle gaps seen) written when the file is finalized.
 
 use std::collections::{BTreeMap, HashMap};
 use std::fs::File;
@@ -11,15 +10,14 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use anyhow::Context;
-use capstep_interfaces::bus::{visit_topic, HasHeader, TopicVisitor};
-use capstep_interfaces::{Message, TOPICS};
+use capstep_interfaces::Message;
 use serde::Serialize;
 
-use super::foxglove::{log_time_ns, MARKERS_TOPIC, TF_TOPIC};
-use super::{exact, schema};
+use super::schema;
 
 /// A chunk is closed (and its bytes handed to the OS) at least this often,
-/// so that a SIGKILL loses at most this much of the run.
+/// of wall time and of sim time, so that a SIGKILL loses at most this much
+/// of the run (in lockstep, sim time runs faster than the wall clock).
 pub const FLUSH_EVERY: Duration = Duration::from_millis(500);
 
 /// Name of the metadata record with the counts, written at the end.
@@ -42,7 +40,7 @@ pub struct TopicStats {
 }
 
 impl TopicStats {
-    fn see(&mut self, k: Option<u64>, nonfinite: bool) {
+    pub fn see(&mut self, k: Option<u64>, nonfinite: bool) {
         self.messages += 1;
         self.nonfinite += u64::from(nonfinite);
         let Some(k) = k else { return };
@@ -58,83 +56,67 @@ impl TopicStats {
     }
 }
 
-struct Schemas;
-impl TopicVisitor for Schemas {
-    type Output = (String, serde_json::Value);
-    fn visit<T: Message>(self) -> Self::Output {
-        (schema::schema_name::<T>(), schema::json_schema::<T>())
-    }
+/// One channel of the file: its topic, schema and message encoding.
+#[derive(Debug, Clone)]
+pub struct ChannelSpec {
+    /// MCAP topic, e.g. `/sensors`.
+    pub topic: String,
+    pub schema_name: String,
+    pub schema_encoding: String,
+    pub schema_data: Vec<u8>,
+    pub message_encoding: String,
+    pub metadata: BTreeMap<String, String>,
 }
 
 /// The log being written.
 pub struct LogWriter {
     w: mcap::Writer<BufWriter<File>>,
     path: PathBuf,
-    channels: HashMap<&'static str, u16>,
-    tf: u16,
-    markers: u16,
+    channels: HashMap<String, u16>,
     seq: HashMap<u16, u32>,
-    stats: BTreeMap<String, TopicStats>,
-    buf: Vec<u8>,
-    /// Latest sim time seen, s: the log time of request messages.
-    t: f64,
+    /// Messages written since the last chunk was closed.
+    unflushed: usize,
     last_flush: Instant,
+    /// Log time of the newest message when the last chunk was closed, ns.
+    flushed_log_time: u64,
+    newest_log_time: u64,
 }
 
 impl LogWriter {
-    /// Creates `path` with every channel and the `metadata` records.
-    pub fn create(path: &Path, metadata: &[mcap::records::Metadata]) -> anyhow::Result<Self> {
+    /// Creates `path` with `channels` and the `metadata` records. Nothing
+    /// is flushed before the first message: the first chunk holds the
+    /// schemas and channels together with messages (a reader as old as
+    /// Foxglove Studio 1.48 refuses a chunk without a message index).
+    pub fn create(
+        path: &Path,
+        metadata: &[mcap::records::Metadata],
+        channels: &[ChannelSpec],
+    ) -> anyhow::Result<Self> {
         let file =
             File::create(path).with_context(|| format!("cannot create {}", path.display()))?;
         let mut w = mcap::WriteOptions::new()
             .compression(Some(mcap::Compression::Zstd))
             // A chunk closes at 1 MiB of messages, or at the latest after
-            // FLUSH_EVERY: a killed logger loses at most that much.
+            // FLUSH_EVERY of wall or sim time: a killed logger loses at most that much.
             .chunk_size(Some(1 << 20))
             .profile("")
             .library(format!("capstep {}", env!("CARGO_PKG_VERSION")))
             .create(BufWriter::new(file))
             .context("start the MCAP file")?;
-        let mut channels = HashMap::new();
-        let mut stats = BTreeMap::new();
-        for topic in TOPICS {
-            let (name, json) = visit_topic(topic, Schemas)?;
-            let sid = w.add_schema(&name, "jsonschema", json.to_string().as_bytes())?;
-            let meta = BTreeMap::from([("bus_topic".to_owned(), (*topic).to_owned())]);
-            let cid = w.add_channel(sid, &schema::mcap_topic(topic), "json", &meta)?;
-            channels.insert(*topic, cid);
-            stats.insert(schema::mcap_topic(topic), TopicStats::default());
-        }
-        // The launcher's process events (a restart's gap, swaps): not a
-        // cycle topic, so not in TOPICS.
-        {
-            use capstep_interfaces::ProcessEvent;
-            let topic = ProcessEvent::TOPIC;
-            let json = schema::json_schema::<ProcessEvent>();
-            let sid = w.add_schema(
-                &schema::schema_name::<ProcessEvent>(),
-                "jsonschema",
-                json.to_string().as_bytes(),
-            )?;
-            let meta = BTreeMap::from([("bus_topic".to_owned(), topic.to_owned())]);
-            let cid = w.add_channel(sid, &schema::mcap_topic(topic), "json", &meta)?;
-            channels.insert(topic, cid);
-        }
-        let none = BTreeMap::new();
-        let sid = w.add_schema(
-            schema::FRAME_TRANSFORMS,
-            "jsonschema",
-            schema::frame_transforms().to_string().as_bytes(),
-        )?;
-        let tf = w.add_channel(sid, TF_TOPIC, "json", &none)?;
-        let sid = w.add_schema(
-            schema::SCENE_UPDATE,
-            "jsonschema",
-            schema::scene_update().to_string().as_bytes(),
-        )?;
-        let markers = w.add_channel(sid, MARKERS_TOPIC, "json", &none)?;
-        for topic in [TF_TOPIC, MARKERS_TOPIC] {
-            stats.insert(topic.to_owned(), TopicStats::default());
+        let mut ids = HashMap::new();
+        let mut schemas: HashMap<(String, Vec<u8>), u16> = HashMap::new();
+        for c in channels {
+            let key = (c.schema_name.clone(), c.schema_data.clone());
+            let sid = match schemas.get(&key) {
+                Some(id) => *id,
+                None => {
+                    let id = w.add_schema(&c.schema_name, &c.schema_encoding, &c.schema_data)?;
+                    schemas.insert(key, id);
+                    id
+                }
+            };
+            let cid = w.add_channel(sid, &c.topic, &c.message_encoding, &c.metadata)?;
+            ids.insert(c.topic.clone(), cid);
         }
         for m in metadata {
             w.write_metadata(m)?;
@@ -146,29 +128,23 @@ impl LogWriter {
             media_type: "application/xml".into(),
             data: std::borrow::Cow::Borrowed(capstep_model::robot::DEFAULT_URDF.as_bytes()),
         })?;
-        w.flush()?;
         Ok(Self {
             w,
             path: path.to_owned(),
-            channels,
-            tf,
-            markers,
+            channels: ids,
             seq: HashMap::new(),
-            stats,
-            buf: Vec::with_capacity(4096),
-            t: 0.0,
+            unflushed: 0,
             last_flush: Instant::now(),
+            flushed_log_time: 0,
+            newest_log_time: 0,
         })
     }
 
-    fn put(
-        &mut self,
-        channel: u16,
-        topic: &str,
-        log_time: u64,
-        k: Option<u64>,
-        nonfinite: bool,
-    ) -> anyhow::Result<()> {
+    /// Writes one message of `topic` (a channel given to [`Self::create`]).
+    pub fn write(&mut self, topic: &str, log_time: u64, data: &[u8]) -> anyhow::Result<()> {
+        let Some(&channel) = self.channels.get(topic) else {
+            anyhow::bail!("the log has no channel {topic}");
+        };
         let seq = self.seq.entry(channel).or_insert(0);
         *seq = seq.wrapping_add(1);
         let header = mcap::records::MessageHeader {
@@ -177,71 +153,18 @@ impl LogWriter {
             log_time,
             publish_time: log_time,
         };
-        self.w.write_to_known_channel(&header, &self.buf)?;
-        if let Some(s) = self.stats.get_mut(topic) {
-            s.see(k, nonfinite);
-        }
+        self.w.write_to_known_channel(&header, data)?;
+        self.unflushed += 1;
+        self.newest_log_time = self.newest_log_time.max(log_time);
         Ok(())
     }
 
-    /// Logs a cycle message at its sim time.
-    pub fn cycle<T: Message + HasHeader>(&mut self, msg: &T) -> anyhow::Result<()> {
-        let h = *msg.header();
-        self.t = self.t.max(h.t);
-        let nonfinite = exact::to_json(msg, &mut self.buf)?;
-        let ch = self.channels[T::TOPIC];
-        self.put(
-            ch,
-            &schema::mcap_topic(T::TOPIC),
-            log_time_ns(h.t),
-            Some(h.k),
-            nonfinite,
-        )
-    }
-
-    /// Logs a request (no header) at the latest sim time seen.
-    pub fn request<T: Message>(&mut self, msg: &T) -> anyhow::Result<()> {
-        let nonfinite = exact::to_json(msg, &mut self.buf)?;
-        let ch = self.channels[T::TOPIC];
-        self.put(
-            ch,
-            &schema::mcap_topic(T::TOPIC),
-            log_time_ns(self.t),
-            None,
-            nonfinite,
-        )
-    }
-
-    /// Logs a viewer message (`/tf` or `/markers`) of cycle `k` at sim time `t`.
-    /// A transform or marker with a NaN or ±∞ (a `null` in `msg`) is left out
-    /// of it: the viewer keeps showing its last pose.
-    pub fn viewer(
-        &mut self,
-        topic: &str,
-        k: u64,
-        t: f64,
-        msg: &serde_json::Value,
-    ) -> anyhow::Result<()> {
-        let ch = if topic == TF_TOPIC {
-            self.tf
-        } else {
-            self.markers
-        };
-        self.buf.clear();
-        serde_json::to_writer(&mut self.buf, msg)?;
-        let nonfinite = self.buf.windows(4).any(|w| w == b"null");
-        if nonfinite {
-            let mut clean = msg.clone();
-            drop_nulls(&mut clean);
-            self.buf.clear();
-            serde_json::to_writer(&mut self.buf, &clean)?;
-        }
-        self.put(ch, topic, log_time_ns(t), Some(k), nonfinite)
-    }
-
-    /// Closes the current chunk if the last one was closed [`FLUSH_EVERY`] ago.
+    /// Closes the current chunk if the last one was closed [`FLUSH_EVERY`]
+    /// ago, of wall time or of log (sim) time, and it holds a message.
     pub fn flush_if_due(&mut self) -> anyhow::Result<()> {
-        if self.last_flush.elapsed() >= FLUSH_EVERY {
+        let sim_due = self.newest_log_time.saturating_sub(self.flushed_log_time)
+            >= FLUSH_EVERY.as_nanos() as u64;
+        if self.unflushed > 0 && (sim_due || self.last_flush.elapsed() >= FLUSH_EVERY) {
             self.flush_now()?;
         }
         Ok(())
@@ -251,23 +174,16 @@ impl LogWriter {
     pub fn flush_now(&mut self) -> anyhow::Result<()> {
         self.w.flush().context("flush the MCAP file")?;
         self.last_flush = Instant::now();
+        self.flushed_log_time = self.newest_log_time;
+        self.unflushed = 0;
         Ok(())
     }
 
-    /// Time until the next flush is due.
-    pub fn until_flush(&self) -> Duration {
-        FLUSH_EVERY.saturating_sub(self.last_flush.elapsed())
-    }
-
-    pub fn stats(&self) -> &BTreeMap<String, TopicStats> {
-        &self.stats
-    }
-
-    /// Writes the counts and the summary with its index; returns the counts.
-    pub fn finish(mut self) -> anyhow::Result<Counts> {
-        let counts = Counts::new(&self.path, &self.stats);
+    /// Writes the counts and the summary with its index.
+    pub fn finish(mut self, stats: &BTreeMap<String, TopicStats>) -> anyhow::Result<Counts> {
+        let counts = Counts::new(&self.path.display().to_string(), stats);
         let mut m = BTreeMap::new();
-        for (topic, s) in &self.stats {
+        for (topic, s) in stats {
             m.insert(topic.clone(), serde_json::to_string(s)?);
         }
         m.insert("cycles".into(), counts.cycles.to_string());
@@ -280,28 +196,6 @@ impl LogWriter {
         })?;
         self.w.finish().context("write the MCAP summary")?;
         Ok(counts)
-    }
-}
-
-/// Removes from every array the elements that still hold a `null` after
-/// their own arrays were cleaned: the innermost transform or marker with a
-/// non-finite number.
-fn drop_nulls(v: &mut serde_json::Value) -> bool {
-    use serde_json::Value;
-    match v {
-        Value::Null => true,
-        Value::Array(a) => {
-            a.retain_mut(|x| !drop_nulls(x));
-            false
-        }
-        Value::Object(o) => {
-            let mut any = false;
-            for x in o.values_mut() {
-                any |= drop_nulls(x);
-            }
-            any
-        }
-        _ => false,
     }
 }
 
@@ -319,10 +213,11 @@ pub struct Counts {
 }
 
 impl Counts {
-    fn new(path: &Path, stats: &BTreeMap<String, TopicStats>) -> Self {
+    /// The totals of `stats`; `path` is the file ("" when none was written).
+    pub fn new(path: &str, stats: &BTreeMap<String, TopicStats>) -> Self {
         let sensors = schema::mcap_topic(capstep_interfaces::Sensors::TOPIC);
         Self {
-            path: path.display().to_string(),
+            path: path.to_owned(),
             cycles: stats.get(&sensors).map_or(0, |s| s.messages),
             messages: stats.values().map(|s| s.messages).sum(),
             dropped: stats.values().map(|s| s.dropped).sum(),
@@ -335,19 +230,6 @@ impl Counts {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn viewer_elements_with_a_non_finite_number_are_left_out() {
-        let mut v = serde_json::json!({"transforms": [
-            {"child_frame_id": "a", "translation": {"x": 1.0, "y": null}},
-            {"child_frame_id": "b", "translation": {"x": 2.0, "y": 0.0}}],
-            "entities": [{"id": "com", "spheres": [{"pose": {"x": null}}, {"pose": {"x": 3.0}}]}]});
-        drop_nulls(&mut v);
-        assert_eq!(v["transforms"].as_array().unwrap().len(), 1);
-        assert_eq!(v["transforms"][0]["child_frame_id"], "b");
-        assert_eq!(v["entities"][0]["spheres"].as_array().unwrap().len(), 1);
-        assert_eq!(v["entities"][0]["spheres"][0]["pose"]["x"], 3.0);
-    }
 
     #[test]
     fn stats_count_gaps_and_repeats() {

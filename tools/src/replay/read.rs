@@ -12,8 +12,8 @@ use mcap::parse_record;
 use mcap::records::Record;
 use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
 
-use crate::logger::exact;
-use crate::logger::schema::{mcap_topic, schema_name};
+use crate::logger::schema::{json_schema_name, mcap_topic};
+use crate::logger::{exact, ros2};
 
 /// One logged message, undecoded.
 #[derive(Debug, Clone)]
@@ -28,6 +28,8 @@ pub struct Raw {
 pub struct Channel {
     pub schema: String,
     pub schema_encoding: String,
+    /// The schema's text (a ros2msg definition, a JSON schema, ...).
+    pub schema_data: Vec<u8>,
     pub message_encoding: String,
     pub messages: Vec<Raw>,
 }
@@ -52,6 +54,8 @@ pub struct Log {
 }
 
 const MAGIC: &[u8] = b"\x89MCAP0\r\n";
+
+type Decoder<T> = fn(&[u8]) -> Result<T, String>;
 /// Largest record or (decompressed) chunk a log may hold: 256 MiB (the
 /// logger's chunks are 8 MiB).
 const RECORD_LIMIT: usize = 256 << 20;
@@ -79,7 +83,7 @@ impl Log {
             channels: BTreeMap::new(),
             damage: None,
         };
-        let mut schemas: BTreeMap<u16, (String, String)> = BTreeMap::new();
+        let mut schemas: BTreeMap<u16, (String, String, Vec<u8>)> = BTreeMap::new();
         let mut topic_of: BTreeMap<u16, String> = BTreeMap::new();
         // Chunks are checked against their CRC before any of their records is
         // used, and no record or chunk may claim more than RECORD_LIMIT bytes
@@ -114,16 +118,20 @@ impl Log {
                 }
             };
             match record {
-                Record::Schema { header, .. } => {
-                    schemas.insert(header.id, (header.name.clone(), header.encoding.clone()));
+                Record::Schema { header, data } => {
+                    schemas.insert(
+                        header.id,
+                        (header.name.clone(), header.encoding.clone(), data.into_owned()),
+                    );
                 }
                 Record::Channel(c) => {
-                    let (schema, schema_encoding) =
+                    let (schema, schema_encoding, schema_data) =
                         schemas.get(&c.schema_id).cloned().unwrap_or_default();
                     topic_of.insert(c.id, c.topic.clone());
                     log.channels.entry(c.topic.clone()).or_insert(Channel {
                         schema,
                         schema_encoding,
+                        schema_data,
                         message_encoding: c.message_encoding.clone(),
                         messages: Vec::new(),
                     });
@@ -188,30 +196,67 @@ impl Log {
         })
     }
 
-    /// Every message of `T`'s topic, decoded, in file order. Empty when the
-    /// log has no such channel; an error when its schema is not `T`'s or a
-    /// message does not decode.
+    /// Every message of `T`'s topic, decoded, in file order: ROS 2 CDR
+    /// (`ros2msg` + `cdr`, today's logger) or JSON (`jsonschema` + `json`,
+    /// logs written before it, read bit-exactly by [`exact`]). Empty when
+    /// the log has no such channel; an error when its schema is not `T`'s or
+    /// a message does not decode.
     pub fn messages<T: Message>(&self) -> anyhow::Result<Vec<T>> {
         let topic = mcap_topic(T::TOPIC);
         let Some(ch) = self.channels.get(&topic) else {
             return Ok(Vec::new());
         };
-        let want = schema_name::<T>();
-        if ch.schema != want || ch.message_encoding != "json" || ch.schema_encoding != "jsonschema"
-        {
+        let encodings = (ch.schema_encoding.as_str(), ch.message_encoding.as_str());
+        let (want, decode): (String, Decoder<T>) = match encodings {
+            (ros2::SCHEMA_ENCODING, ros2::MESSAGE_ENCODING) => {
+                let want = ros2::schema_name::<T>();
+                let current = ros2::ros2msg::<T>().map_err(|e| anyhow::anyhow!("{want}: {e}"))?;
+                if ch.schema == want && ch.schema_data != current.as_bytes() {
+                    // A log of an older (or newer) layout of the message:
+                    // decoded by its own schema, field by field.
+                    let text = String::from_utf8_lossy(&ch.schema_data).into_owned();
+                    let layout = ros2::Layout::parse(&text).map_err(|e| {
+                        anyhow::anyhow!(
+                            "{}: topic {topic}: its ros2msg schema does not parse: {e}",
+                            self.path.display()
+                        )
+                    })?;
+                    return self.decode_each(&topic, &want, ch, |d| {
+                        layout.decode::<T>(d).map_err(|e| e.to_string())
+                    });
+                }
+                (want, |d| ros2::decode::<T>(d).map_err(|e| e.to_string()))
+            }
+            ("jsonschema", "json") => (json_schema_name::<T>(), exact::from_json::<T>),
+            (se, me) => bail!(
+                "{}: topic {topic} is encoded as {se} / {me}, expected ros2msg / cdr (or jsonschema / json)",
+                self.path.display()
+            ),
+        };
+        if ch.schema != want {
             bail!(
-                "{}: topic {topic} has schema {:?} ({} / {}), expected {want:?} (jsonschema / json)",
+                "{}: topic {topic} has schema {:?} ({} / {}), expected {want:?} (ros2msg / cdr, or jsonschema / json)",
                 self.path.display(),
                 ch.schema,
                 ch.schema_encoding,
                 ch.message_encoding
             );
         }
+        self.decode_each(&topic, &want, ch, decode)
+    }
+
+    fn decode_each<T>(
+        &self,
+        topic: &str,
+        want: &str,
+        ch: &Channel,
+        decode: impl Fn(&[u8]) -> Result<T, String>,
+    ) -> anyhow::Result<Vec<T>> {
         ch.messages
             .iter()
             .enumerate()
             .map(|(i, m)| {
-                exact::from_json::<T>(&m.data).map_err(|e| {
+                decode(&m.data).map_err(|e| {
                     anyhow::anyhow!(
                         "{}: message {i} of {topic} (t = {:.3} s) does not decode as {want}: {e}",
                         self.path.display(),
@@ -254,14 +299,23 @@ impl Log {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::logger::channels;
+    use crate::logger::record::Recorder;
     use crate::logger::writer::LogWriter;
     use capstep_interfaces::Sensors;
+
+    /// A recorder writing `path` with every channel.
+    fn recorder(path: &Path) -> Recorder {
+        let specs = channels::all().unwrap();
+        let file = LogWriter::create(path, &[], &specs).unwrap();
+        Recorder::new(Some(file), None, &specs).unwrap()
+    }
 
     /// A finalized log of `n` Sensors cycles, flushed into a chunk every 10.
     fn small_log(n: u64) -> Vec<u8> {
         let path =
             std::env::temp_dir().join(format!("capstep-read-{}-{n}.mcap", std::process::id()));
-        let mut w = LogWriter::create(&path, &[]).unwrap();
+        let mut w = recorder(&path);
         for k in 0..n {
             let mut s = Sensors::default();
             s.header.k = k;
@@ -309,7 +363,7 @@ mod tests {
             (-0.0f64).to_bits(),
             1, // smallest subnormal
         ];
-        let mut w = LogWriter::create(&path, &[]).unwrap();
+        let mut w = recorder(&path);
         let mut sent = Vec::new();
         for (k, b) in specials.iter().enumerate() {
             let mut s = Sensors::default();
