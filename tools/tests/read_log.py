@@ -1,164 +1,214 @@
 #!/usr/bin/env python3
-"""Independent reader of a capstep log: the Python `mcap` package (PyPI).
+"""Independent reader of a capstep log: the Python `mcap` package (PyPI) with
+its decoders, `mcap-ros2-support` (ros2msg + cdr: every capstep topic,
+`/robot_description`) and `mcap-protobuf-support` (protobuf: `/tf`,
+`/markers`, `/log`, the Foxglove SDK's schemas).
 
-Decodes every message by its channel's schema (jsonschema + json: each
-message is parsed as JSON and validated against its schema, by the
-`jsonschema` package when it is installed, else by the subset checker below)
-and prints one JSON object: per-topic counts, the summary's statistics, the
-metadata record names, the schema names, and every NaN, infinity and
-negative zero of the capstep messages, with its bits (NaN and ±∞ decoded
-from capstep's exact string form, `<field>!`).
-Exit status 1 on any message that does not decode or match its schema.
+Decodes every message by its channel's schema and prints one JSON object:
+per-topic counts, the summary's statistics, the metadata records, the schema
+names, the first cycle k of each cycle topic, and every NaN, infinity and
+negative zero of the capstep messages with its field path and bits.
+
+`read_log.py LOG REFERENCE.jsonl` also compares, bit for bit, the floats of
+every capstep message with the reference the logger wrote from the bus
+samples (`CAPSTEP_LOG_REFERENCE`: one JSON line per message, `topic`, `k`,
+`floats` as 16 hex digits each, in field order), and reports `reference`.
+
+JSON logs of older capstep versions (jsonschema + json, NaN and ±inf as
+`<field>!` strings) are decoded too.
+
+Exit status 1 on any message that does not decode, or on a reference mismatch.
 """
 import json
 import math
-import re
 import struct
 import sys
+from collections import defaultdict
 
 from mcap.reader import make_reader
-
-try:
-    import jsonschema
-except ImportError:
-    jsonschema = None
+from mcap_protobuf.decoder import DecoderFactory as ProtobufDecoderFactory
+from mcap_ros2.decoder import DecoderFactory as Ros2DecoderFactory
 
 
-def float_bits(text):
-    """Bits (hex) of one element of the exact string form."""
+def bits_of(value):
+    return "%016x" % struct.unpack("<Q", struct.pack("<d", value))[0]
+
+
+def is_special(bits):
+    exponent = (int(bits, 16) >> 52) & 0x7FF
+    return exponent == 0x7FF or bits == "8000000000000000"
+
+
+def ros2_leaves(value, path, out):
+    """(path, kind, value) of every scalar of a decoded ROS 2 message, in
+    field order. kind: 'f' float (value = bits), 'i' integer, 'b' bool."""
+    if isinstance(value, (bytes, bytearray)):
+        for i, b in enumerate(value):
+            out.append((f"{path}[{i}]", "i", b))
+    elif isinstance(value, (list, tuple)):
+        for i, sub in enumerate(value):
+            ros2_leaves(sub, f"{path}[{i}]", out)
+    elif isinstance(value, bool):
+        out.append((path, "b", value))
+    elif isinstance(value, float):
+        out.append((path, "f", bits_of(value)))
+    elif isinstance(value, int):
+        out.append((path, "i", value))
+    elif isinstance(value, str):
+        out.append((path, "s", value))
+    elif hasattr(value, "__slots__"):
+        for name in value.__slots__:
+            ros2_leaves(getattr(value, name), f"{path}.{name}" if path else name, out)
+    else:
+        # numpy arrays and the like
+        try:
+            for i, sub in enumerate(list(value)):
+                ros2_leaves(sub, f"{path}[{i}]", out)
+        except TypeError:
+            raise ValueError(f"{path}: cannot flatten {type(value)}")
+
+
+def json_float_bits(text):
     if text.startswith("NaN:0x"):
         return text[6:]
     value = {"NaN": float("nan"), "Infinity": float("inf"), "-Infinity": float("-inf")}.get(text)
     if value is None:
         value = float(text)
-    return "%016x" % struct.unpack("<Q", struct.pack("<d", value))[0]
+    return bits_of(value)
 
 
-def specials(value, path, out):
-    """Collects (path, bits) of every NaN, ±inf (in `<field>!` keys) and -0.0."""
+def json_leaves(value, path, out, exact=False):
+    """Leaves of a JSON-log message (older capstep): `<field>!` keys hold
+    the exact string form of floats."""
     if isinstance(value, dict):
         for key, sub in value.items():
-            if key.endswith("!"):
-                flat(sub, f"{path}.{key[:-1]}", out)
-            else:
-                specials(sub, f"{path}.{key}", out)
+            name = key[:-1] if key.endswith("!") else key
+            json_leaves(sub, f"{path}.{name}" if path else name, out, key.endswith("!"))
     elif isinstance(value, list):
         for i, sub in enumerate(value):
-            specials(sub, f"{path}[{i}]", out)
-    elif isinstance(value, float) and value == 0.0 and math.copysign(1.0, value) < 0:
-        out.append([path.lstrip("."), "8000000000000000"])
+            json_leaves(sub, f"{path}[{i}]", out, exact)
+    elif exact:
+        out.append((path, "f", json_float_bits(value)))
+    elif isinstance(value, bool):
+        out.append((path, "b", value))
+    elif isinstance(value, float):
+        out.append((path, "f", bits_of(value)))
+    elif isinstance(value, int):
+        out.append((path, "i", value))
 
 
-def flat(value, path, out):
-    if isinstance(value, list):
-        for i, sub in enumerate(value):
-            flat(sub, f"{path}[{i}]", out)
-    else:
-        bits = float_bits(value)
-        exponent = (int(bits, 16) >> 52) & 0x7FF
-        if exponent == 0x7FF or bits == "8000000000000000":
-            out.append([path.lstrip("."), bits])
-
-
-def check(value, schema, path):
-    """Checks `value` against the subset of JSON Schema the log uses."""
-    t = schema.get("type")
-    if t == "object":
-        if not isinstance(value, dict):
-            raise ValueError(f"{path}: expected an object, got {value!r}")
-        for key in schema.get("required", []):
-            if key not in value:
-                raise ValueError(f"{path}: missing field {key!r}")
-        for key, sub in schema.get("properties", {}).items():
-            if key in value:
-                check(value[key], sub, f"{path}.{key}")
-        for pattern, sub in schema.get("patternProperties", {}).items():
-            for key in value:
-                if re.search(pattern, key):
-                    check(value[key], sub, f"{path}.{key}")
-        for part in schema.get("allOf", []):
-            alternatives = part.get("oneOf", [])
-            met = [all(k in value for k in a.get("required", [])) for a in alternatives]
-            if alternatives and sum(met) != 1:
-                raise ValueError(f"{path}: not exactly one of {alternatives}")
-    elif t == "array":
-        if not isinstance(value, list):
-            raise ValueError(f"{path}: expected an array, got {value!r}")
-        if "minItems" in schema and len(value) < schema["minItems"]:
-            raise ValueError(f"{path}: {len(value)} items < {schema['minItems']}")
-        if "maxItems" in schema and len(value) > schema["maxItems"]:
-            raise ValueError(f"{path}: {len(value)} items > {schema['maxItems']}")
-        for i, item in enumerate(value):
-            check(item, schema.get("items", {}), f"{path}[{i}]")
-    elif t == "number":
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ValueError(f"{path}: expected a number, got {value!r}")
-    elif t == "integer":
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise ValueError(f"{path}: expected an integer, got {value!r}")
-    elif t == "boolean":
-        if not isinstance(value, bool):
-            raise ValueError(f"{path}: expected a boolean, got {value!r}")
-    elif t == "string":
-        if not isinstance(value, str):
-            raise ValueError(f"{path}: expected a string, got {value!r}")
-        if "pattern" in schema and not re.search(schema["pattern"], value):
-            raise ValueError(f"{path}: {value!r} does not match {schema['pattern']}")
-
-
-def main(path):
-    counts = {}
+def main():
+    path = sys.argv[1]
+    reference = None
+    if len(sys.argv) > 2:
+        reference = defaultdict(list)
+        with open(sys.argv[2]) as f:
+            for line in f:
+                r = json.loads(line)
+                reference[r["topic"]].append(r)
+    counts = defaultdict(int)
     schemas = {}
-    found_specials = {}
-    validators = {}
     first_k = {}
+    specials = defaultdict(list)
+    position = defaultdict(int)
+    mismatches = []
+    compared_messages = 0
+    compared_floats = 0
+    with open(path, "rb") as f:
+        reader = make_reader(
+            f, decoder_factories=[Ros2DecoderFactory(), ProtobufDecoderFactory()]
+        )
+        summary = reader.get_summary()
+        for schema, channel, message, decoded in reader.iter_decoded_messages():
+            topic = channel.topic
+            counts[topic] += 1
+            schemas[topic] = schema.name if schema else None
+            capstep = schema is not None and (
+                schema.name.startswith("capstep/msg/") or schema.name.startswith("capstep.")
+            )
+            if not capstep:
+                continue
+            leaves = []
+            if channel.message_encoding == "cdr":
+                ros2_leaves(decoded, "", leaves)
+            else:
+                json_leaves(json.loads(message.data), "", leaves)
+            k = None
+            for p, kind, v in leaves:
+                if p == "header.k":
+                    k = v
+                if kind == "f" and is_special(v):
+                    specials[topic].append([k, p, v])
+            if k is not None and topic not in first_k:
+                first_k[topic] = k
+            if reference is not None:
+                i = position[topic]
+                position[topic] += 1
+                refs = reference.get(topic, [])
+                if i >= len(refs):
+                    mismatches.append(f"{topic} message {i}: not in the reference")
+                    continue
+                want = refs[i]
+                got = [v for _, kind, v in leaves if kind == "f"]
+                names = [p for p, kind, _ in leaves if kind == "f"]
+                compared_messages += 1
+                compared_floats += len(got)
+                if want["k"] != k:
+                    mismatches.append(f"{topic} message {i}: k {k}, reference {want['k']}")
+                elif got != want["floats"]:
+                    bad = next(
+                        (j for j, (a, b) in enumerate(zip(got, want["floats"])) if a != b),
+                        min(len(got), len(want["floats"])),
+                    )
+                    mismatches.append(
+                        f"{topic} k {k}: {names[bad] if bad < len(names) else '?'} "
+                        f"bits {got[bad] if bad < len(got) else None}, "
+                        f"reference {want['floats'][bad] if bad < len(want['floats']) else None}"
+                    )
+    metadata = {}
     with open(path, "rb") as f:
         reader = make_reader(f)
-        summary = reader.get_summary()
-        parsed = {}
-        for schema, channel, message in reader.iter_messages():
-            if schema.encoding != "jsonschema" or channel.message_encoding != "json":
-                raise ValueError(f"{channel.topic}: unexpected encoding {schema.encoding}/{channel.message_encoding}")
-            if schema.id not in parsed:
-                parsed[schema.id] = json.loads(schema.data)
-            value = json.loads(message.data)
-            check(value, parsed[schema.id], channel.topic)
-            if jsonschema is not None:
-                if schema.id not in validators:
-                    cls = jsonschema.validators.validator_for(parsed[schema.id])
-                    cls.check_schema(parsed[schema.id])
-                    validators[schema.id] = cls(parsed[schema.id])
-                validators[schema.id].validate(value)
-            found = []
-            if schema.name.startswith("capstep."):
-                specials(value, "", found)
-            if found:
-                k = value["header"]["k"] if "header" in value else None
-                found_specials.setdefault(channel.topic, []).extend([k] + f for f in found)
-            counts[channel.topic] = counts.get(channel.topic, 0) + 1
-            schemas[channel.topic] = schema.name
-            header = value.get("header") if isinstance(value, dict) else None
-            if header is not None and "t" in header:
-                if message.log_time != round(header["t"] * 1e9):
-                    raise ValueError(f"{channel.topic}: log time {message.log_time} != sim time {header['t']}")
-                first_k.setdefault(channel.topic, header["k"])
-        metadata = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
+        for m in reader.iter_metadata():
+            metadata[m.name] = dict(m.metadata)
         attachments = [a.name for a in reader.iter_attachments()]
     stats = summary.statistics
-    by_channel = {summary.channels[c].topic: n for c, n in stats.channel_message_counts.items()}
-    print(json.dumps({
-        "counts": counts,
+    out = {
+        "counts": dict(counts),
         "schemas": schemas,
         "first_k": first_k,
-        "statistics": {"messages": stats.message_count, "channels": by_channel},
-        "chunks": stats.chunk_count,
-        "compression": sorted({c.compression for c in summary.chunk_indexes}),
+        "specials": dict(specials),
         "metadata": metadata,
         "attachments": attachments,
-        "validator": "jsonschema" if jsonschema is not None else "subset",
-        "specials": found_specials,
-    }))
+        "chunks": len(summary.chunk_indexes),
+        "compression": sorted({c.compression for c in summary.chunk_indexes}),
+        "encodings": {
+            ch.topic: [summary.schemas[ch.schema_id].encoding, ch.message_encoding]
+            for ch in summary.channels.values()
+        },
+        "statistics": {
+            "messages": stats.message_count,
+            "channels": {
+                summary.channels[cid].topic: n for cid, n in stats.channel_message_counts.items()
+            },
+        },
+    }
+    if reference is not None:
+        missing = [
+            f"{topic}: {len(refs) - position[topic]} reference messages not in the log"
+            for topic, refs in reference.items()
+            if position[topic] < len(refs)
+        ]
+        mismatches.extend(missing)
+        out["reference"] = {
+            "messages": compared_messages,
+            "floats": compared_floats,
+            "mismatches": mismatches[:20],
+            "mismatch_count": len(mismatches),
+        }
+    print(json.dumps(out))
+    if reference is not None and mismatches:
+        sys.exit(1)
 
 
 if __name__ == "__main__":
-    main(sys.argv[1])
+    main()

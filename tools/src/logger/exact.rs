@@ -69,7 +69,7 @@ pub fn parse(s: &str) -> Option<f64> {
                 let v = f64::from_bits(bits);
                 return v.is_nan().then_some(v);
             }
-            // A decimal: only what PATTERN admits (no "inf", "+1", "1.").
+            // A decimal: a JSON number only (no "inf", "+1", "1.").
             let ok = !s.is_empty()
                 && s.bytes()
                     .all(|b| b.is_ascii_digit() || matches!(b, b'-' | b'+' | b'.' | b'e' | b'E'))

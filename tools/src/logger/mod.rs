@@ -273,6 +273,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     };
     let live_port = live.as_ref().map(live::Live::port);
     let mut rec = Recorder::new(file, live, &specs)?;
+    let every = params.display_every(args.control_hz);
+    for t in [foxglove::TF_TOPIC, foxglove::MARKERS_TOPIC] {
+        rec.set_every(t, every);
+    }
     rec.raw(channels::ROBOT_DESCRIPTION_TOPIC, &urdf)?;
     let console = if args.console_stdin {
         Some(console::read_stdin().context("read the console from stdin")?)
@@ -282,7 +286,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let mut viewer = Viewer {
         robot: Robot::builtin(),
         gravity: args.gravity,
-        every: params.display_every(args.control_hz),
+        every,
         pending: BTreeMap::new(),
         newest_sensors: None,
         newest_truth: None,

@@ -65,6 +65,13 @@ impl Recorder {
         })
     }
 
+    /// `topic` has a message every `n` cycles (the display rate).
+    pub fn set_every(&mut self, topic: &str, n: u64) {
+        if let Some(s) = self.stats.get_mut(topic) {
+            s.every = n;
+        }
+    }
+
     /// Latest sim time seen, s.
     pub fn sim_time(&self) -> f64 {
         self.t

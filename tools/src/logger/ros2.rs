@@ -20,8 +20,10 @@
 //!
 //! # The schema
 //! A message `capstep/msg/<Type>` lists its fields in declaration order. A
-//! nested struct is its own type `capstep/msg/<Name>`, defined after the
-//! main one (80 `=` then `MSG: capstep/msg/<Name>`). An array of arrays
+//! nested struct is its own type, named `capstep/<Name>` as a .msg file
+//! names it (the ROS 2 parsers reject `capstep/msg/<Name>` in a field), and
+//! defined after the main one (80 `=` then `MSG: capstep/<Name>`, as rosbag2
+//! writes it). An array of arrays
 //! (`[[f64; 3]; 2]`) is one flat fixed array in row-major order
 //! (`float64[6] foot_pos`: its CDR bytes are the same). ROS 2 field names
 //! are lower-case snake case: a message field that is not gets a clear error
@@ -136,7 +138,7 @@ pub fn ros2msg<T: Serialize + Default>() -> Result<String, SchemaError> {
     let main = definition(name, fields, &mut defs)?;
     let mut out = main;
     for (dep, text) in &defs {
-        let _ = write!(out, "{SEPARATOR}\nMSG: {PACKAGE}/msg/{dep}\n{text}");
+        let _ = write!(out, "{SEPARATOR}\nMSG: {PACKAGE}/{dep}\n{text}");
     }
     Ok(out)
 }
@@ -177,7 +179,7 @@ fn field_type(
                 Some(_) => {}
                 None => defs.push((sub, text)),
             }
-            format!("{PACKAGE}/msg/{sub}")
+            format!("{PACKAGE}/{sub}")
         }
     })
 }
@@ -773,21 +775,21 @@ mod tests {
         assert_eq!(schema_name::<Sensors>(), "capstep/msg/Sensors");
         let s = ros2msg::<State>().unwrap();
         let main: Vec<&str> = s.split(SEPARATOR).next().unwrap().lines().collect();
-        assert_eq!(main[0], "capstep/msg/Header header");
+        assert_eq!(main[0], "capstep/Header header");
         assert!(main.contains(&"float64[4] c"), "{s}");
         assert!(main.contains(&"int8 lambda"), "{s}");
         assert!(main.contains(&"bool valid"), "{s}");
         assert!(main.contains(&"uint32 steps"), "{s}");
         assert!(s.contains(&format!(
-            "{SEPARATOR}\nMSG: capstep/msg/Header\nuint64 k\nfloat64 t\nuint64 stamp_ns\n"
+            "{SEPARATOR}\nMSG: capstep/Header\nuint64 k\nfloat64 t\nuint64 stamp_ns\n"
         )));
         // An array of arrays is one flat array; Legs and LegJoints once each.
         let g = ros2msg::<GroundTruth>().unwrap();
         assert!(g.contains("\nfloat64[6] foot_pos\n"), "{g}");
         assert!(g.contains("\nfloat64[8] foot_quat\n"), "{g}");
         assert!(g.contains("\nbool[2] contact\n"), "{g}");
-        assert_eq!(g.matches("MSG: capstep/msg/LegJoints").count(), 1, "{g}");
-        assert!(g.contains("capstep/msg/Legs torque"), "{g}");
+        assert_eq!(g.matches("MSG: capstep/LegJoints").count(), 1, "{g}");
+        assert!(g.contains("capstep/Legs torque"), "{g}");
         let e = ros2msg::<ProcessEvent>().unwrap();
         assert!(e.contains("\nuint8[16] process\n"), "{e}");
     }
@@ -881,7 +883,7 @@ mod tests {
         assert!(Layout::parse("float64[x] a").is_err());
         assert!(Layout::parse("a\n===\nfloat64 b").is_err());
         assert!(layout.decode::<GroundTruth>(&buf[..20]).is_err());
-        let missing = Layout::parse("capstep/msg/Nope n").unwrap();
+        let missing = Layout::parse("capstep/Nope n").unwrap();
         assert!(missing.decode::<GroundTruth>(&buf).is_err());
     }
 

@@ -34,9 +34,16 @@ pub struct TopicStats {
     pub dropped: u64,
     /// Messages whose k was not above the previous one's (a second publisher).
     pub repeated: u64,
-    /// Messages holding a NaN or ±∞ (logged exactly, see [`super::exact`]):
-    /// a layer published a non-finite value.
+    /// Messages holding a NaN or ±∞ (logged exactly; for the display
+    /// topics: an element left out): a layer published a non-finite value.
     pub nonfinite: u64,
+    /// A message every this many cycles (the display topics), else 1.
+    #[serde(skip_serializing_if = "is_one")]
+    pub every: u64,
+}
+
+fn is_one(n: &u64) -> bool {
+    *n <= 1
 }
 
 impl TopicStats {
@@ -46,7 +53,7 @@ impl TopicStats {
         let Some(k) = k else { return };
         match self.last_k {
             None => self.first_k = Some(k),
-            Some(last) if k > last => self.dropped += k - last - 1,
+            Some(last) if k > last => self.dropped += (k - last) / self.every.max(1) - 1,
             Some(_) => {
                 self.repeated += 1;
                 return;
