@@ -90,10 +90,9 @@ pub struct LogWriter {
 }
 
 impl LogWriter {
-    /// Creates `path` with `channels` and the `metadata` records. Nothing
-    /// is flushed before the first message: the first chunk holds the
-    /// schemas and channels together with messages (a reader as old as
-    /// Foxglove Studio 1.48 refuses a chunk without a message index).
+    /// Creates `path` with the `metadata` records, the URDF attachment and
+    /// `channels`. The first chunk holds the schemas and channels together
+    /// with the first messages: no chunk is ever without a message index.
     pub fn create(
         path: &Path,
         metadata: &[mcap::records::Metadata],
@@ -110,6 +109,19 @@ impl LogWriter {
             .library(format!("capstep {}", env!("CARGO_PKG_VERSION")))
             .create(BufWriter::new(file))
             .context("start the MCAP file")?;
+        // Metadata and the attachment first: writing either closes the open
+        // chunk, and a chunk of schemas and channels alone (no message, so no
+        // message index) is what Foxglove Studio 1.48 refuses to open.
+        for m in metadata {
+            w.write_metadata(m)?;
+        }
+        w.attach(&mcap::Attachment {
+            log_time: 0,
+            create_time: 0,
+            name: "robot.urdf".into(),
+            media_type: "application/xml".into(),
+            data: std::borrow::Cow::Borrowed(capstep_model::robot::DEFAULT_URDF.as_bytes()),
+        })?;
         let mut ids = HashMap::new();
         let mut schemas: HashMap<(String, Vec<u8>), u16> = HashMap::new();
         for c in channels {
@@ -125,16 +137,6 @@ impl LogWriter {
             let cid = w.add_channel(sid, &c.topic, &c.message_encoding, &c.metadata)?;
             ids.insert(c.topic.clone(), cid);
         }
-        for m in metadata {
-            w.write_metadata(m)?;
-        }
-        w.attach(&mcap::Attachment {
-            log_time: 0,
-            create_time: 0,
-            name: "robot.urdf".into(),
-            media_type: "application/xml".into(),
-            data: std::borrow::Cow::Borrowed(capstep_model::robot::DEFAULT_URDF.as_bytes()),
-        })?;
         Ok(Self {
             w,
             path: path.to_owned(),
