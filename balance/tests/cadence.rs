@@ -13,7 +13,11 @@ fn steps_of(p: &Params, v: [f64; 3], duration: f64, n: usize) -> [f64; 4] {
     let cycles = (duration / 0.01).round() as usize;
     let mut s = [0.0; 4];
     for k in 0..n * cycles {
-        let lambda = if (k / cycles) % 2 == 0 { 1 } else { -1 };
+        let lambda = if (k / cycles).is_multiple_of(2) {
+            1
+        } else {
+            -1
+        };
         let out = b.step(BalanceInput {
             c: nominal_start(p, lambda, v),
             lambda,

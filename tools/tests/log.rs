@@ -1,8 +1,9 @@
 //! `capstep node logger` on a real lockstep run of the pipeline: every cycle
-//! of every topic is in the file (per-topic counts = cycles, no gaps), and an
-//! independent reader, the Python `mcap` package, decodes every message by
-//! its schema and finds the same counts, the zstd chunks, the metadata and
-//! the Foxglove schemas.
+//! of every topic is in the file (per-topic counts = cycles, no gaps; the
+//! display topics at the display rate), and an independent reader, the
+//! Python `mcap` package with its ROS 2 and protobuf decoders, decodes every
+//! message by its schema and finds the same counts, the zstd chunks, the
+//! metadata and the Foxglove schemas.
 
 mod common;
 
@@ -22,8 +23,22 @@ const CYCLE_TOPICS: [&str; 8] = [
     "/ground_truth",
 ];
 
-/// `python3` with the `mcap` package (installed from PyPI when missing), or
-/// `None` when there is no python3 at all.
+/// Every how many cycles the display topics (/tf, /markers) have a message
+/// at `control_hz`, by the repository launch file's `display_hz` (50 Hz
+/// when it sets none).
+fn display_every(control_hz: f64) -> u64 {
+    let f = concat!(env!("CARGO_MANIFEST_DIR"), "/../launch.toml");
+    let t: toml::Table = std::fs::read_to_string(f).unwrap().parse().unwrap();
+    let hz = t["process"]["logger"]
+        .get("params")
+        .and_then(|p| p.get("display_hz"))
+        .and_then(|v| v.as_float())
+        .unwrap_or(50.0);
+    ((control_hz / hz).round() as u64).max(1)
+}
+
+/// `python3` with the `mcap` package and its decoders (installed from PyPI
+/// when missing, pinned), or `None` when there is no python3 at all.
 fn python_with_mcap() -> Option<&'static str> {
     if Command::new("python3").arg("--version").output().is_err() {
         eprintln!(
@@ -34,13 +49,20 @@ fn python_with_mcap() -> Option<&'static str> {
     }
     let has = || {
         Command::new("python3")
-            .args(["-c", "import mcap.reader"])
+            .args([
+                "-c",
+                "import mcap.reader, mcap_ros2.decoder, mcap_protobuf.decoder",
+            ])
             .status()
             .is_ok_and(|s| s.success())
     };
     if !has() {
+        let req = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/tests/clients/requirements.txt"
+        );
         let st = Command::new("python3")
-            .args(["-m", "pip", "install", "--quiet", "mcap==1.6.0"])
+            .args(["-m", "pip", "install", "--quiet", "-r", req])
             .status()
             .expect("run pip");
         assert!(
@@ -70,14 +92,21 @@ fn a_lockstep_run_logs_every_cycle_and_python_mcap_decodes_it() {
     let d = dir("python");
     let log = d.join("run.mcap");
     let counts = run_pipeline("py", &log, "2");
-    // 2 s at 100 Hz: cycles k = 0..=200 are published.
+    // 2 s at 100 Hz: cycles k = 0..=200 are published; the display topics
+    // have every n-th of them.
+    let every = display_every(100.0);
+    let shown = 200 / every + 1;
     assert_eq!(counts["cycles"], 201, "{counts}");
     assert_eq!(counts["dropped"], 0, "{counts}");
     assert_eq!(counts["nonfinite"], 0, "{counts}");
-    for t in CYCLE_TOPICS.iter().chain(&["/tf", "/markers"]) {
+    for t in CYCLE_TOPICS {
         assert_eq!(counts["topics"][t], 201, "{t}: {counts}");
     }
+    for t in ["/tf", "/markers"] {
+        assert_eq!(counts["topics"][t], shown, "{t}: {counts}");
+    }
     assert_eq!(counts["topics"]["/cmd_request"], 0);
+    assert_eq!(counts["topics"]["/robot_description"], 1);
 
     let Some(r) = python_read(&log) else { return };
     // A clean run has no NaN or ±∞ (negative zeros are listed too).
@@ -86,23 +115,40 @@ fn a_lockstep_run_logs_every_cycle_and_python_mcap_decodes_it() {
             assert_eq!(e[2], "8000000000000000", "{topic}: {e}");
         }
     }
-    for t in CYCLE_TOPICS.iter().chain(&["/tf", "/markers"]) {
+    for t in CYCLE_TOPICS {
         assert_eq!(r["counts"][t], 201, "{t}: {r}");
         assert_eq!(r["statistics"]["channels"][t], 201, "{t}");
-    }
-    for t in CYCLE_TOPICS {
         assert_eq!(r["first_k"][t], 0, "{t} starts at cycle 0");
+        assert_eq!(
+            r["encodings"][t],
+            serde_json::json!(["ros2msg", "cdr"]),
+            "{t}"
+        );
     }
-    assert_eq!(r["statistics"]["messages"], 201 * 10);
-    assert_eq!(r["schemas"]["/sensors"], "capstep.Sensors");
+    for t in ["/tf", "/markers"] {
+        assert_eq!(r["counts"][t], shown, "{t}: {r}");
+        assert_eq!(r["statistics"]["channels"][t], shown, "{t}");
+        assert_eq!(
+            r["encodings"][t],
+            serde_json::json!(["protobuf", "protobuf"]),
+            "{t}"
+        );
+    }
+    // The cycle topics, the display topics and the URDF (this logger was
+    // started by hand: no console lines).
+    assert_eq!(r["statistics"]["messages"], 201 * 8 + 2 * shown + 1);
+    assert_eq!(r["schemas"]["/sensors"], "capstep/msg/Sensors");
     assert_eq!(r["schemas"]["/tf"], "foxglove.FrameTransforms");
     assert_eq!(r["schemas"]["/markers"], "foxglove.SceneUpdate");
+    assert_eq!(r["schemas"]["/robot_description"], "std_msgs/msg/String");
+    assert_eq!(r["schemas"]["/log"], "foxglove.Log");
     assert_eq!(r["compression"], serde_json::json!(["zstd"]));
     assert!(r["chunks"].as_u64().unwrap() >= 1);
     let m = &r["metadata"];
     assert_eq!(m["capstep"]["version"], env!("CARGO_PKG_VERSION"));
     assert_eq!(m["capstep"]["mode"], "lockstep");
     assert_eq!(m["capstep"]["control_hz"], "100");
+    assert_eq!(m["capstep"]["display_hz"], "50");
     assert!(
         m["capstep"]["rapier3d"].as_str().unwrap().contains("0.36"),
         "{m}"
@@ -301,11 +347,21 @@ fn sensor_faults_are_logged_bit_exactly_held_by_the_layers_and_verified_by_repla
         }
     }
     // The logger counted the messages with non-finite values: 9 cycles of
-    // Sensors; /tf left out the links of the 5 cycles with bad joint angles.
+    // Sensors; /tf left out the links of the displayed cycles among the 5
+    // with bad joint angles.
     let counts = &py["metadata"]["capstep.counts"];
     let topic = |t: &str| -> Value { serde_json::from_str(counts[t].as_str().unwrap()).unwrap() };
     assert_eq!(topic("/sensors")["nonfinite"], 9, "{counts}");
-    assert_eq!(topic("/tf")["nonfinite"], 5, "{counts}");
+    let every = display_every(common::control_hz());
+    let mut bad_q: Vec<u64> = want
+        .iter()
+        .filter(|(_, f, bits)| f.starts_with("q.") && bits != "8000000000000000")
+        .map(|(k, _, _)| *k)
+        .collect();
+    bad_q.dedup();
+    assert_eq!(bad_q.len(), 5, "{bad_q:?}");
+    let shown = bad_q.iter().filter(|k| *k % every == 0).count();
+    assert_eq!(topic("/tf")["nonfinite"], shown, "{counts}");
     assert_eq!(topic("/state")["nonfinite"], 0, "{counts}");
     let _ = std::fs::remove_dir_all(&d);
 }

@@ -210,7 +210,7 @@ fn republished_messages_arrive_bit_exact_at_the_logged_pace() {
         .unwrap()
         .map(|m| m.unwrap())
         .filter(|m| m.channel.topic == "/state")
-        .map(|m| serde_json::from_slice(&m.data).unwrap())
+        .map(|m| cdr::deserialize(&m.data).unwrap())
         .collect();
     for (line, l) in lines.iter().zip(&logged) {
         let got: State = serde_json::from_str(line).unwrap();

@@ -37,7 +37,7 @@ struct Seq {
 impl Seq {
     fn f(&mut self) -> f64 {
         self.n += 1;
-        let sign = if self.n % 2 == 0 { -1.0 } else { 1.0 };
+        let sign = if self.n.is_multiple_of(2) { -1.0 } else { 1.0 };
         sign * self.n as f64 * (0.1 + 0.2) + 1000.0 * self.variant as f64
     }
     fn arr<const N: usize>(&mut self) -> [f64; N] {

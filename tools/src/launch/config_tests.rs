@@ -277,12 +277,40 @@ fn the_logger_runs_only_with_a_log_file_and_records_every_layers_params() {
     let p = plan(&c, &s, Path::new("/x/capstep")).unwrap();
     assert_eq!(p[0].name, "logger");
     assert!(p[0].wait_ready);
+    assert!(p[0].console_input);
     assert_eq!(
         p[0].display(),
         "/x/capstep node logger --instance t1 --control-hz 100 --physics-hz 1000 --lockstep \
-         --log /tmp/run.mcap --launch-file t/launch.toml --scenario /s/push.toml \
+         --log /tmp/run.mcap --console-stdin --launch-file t/launch.toml --scenario /s/push.toml \
          --params motion={\"xi\":0.5}"
     );
+    assert!(p[1..].iter().all(|q| !q.console_input));
+}
+
+/// `--foxglove` alone starts the logger too (the live view, no file); its
+/// own params go as --params-json, and are not passed on as a layer's.
+#[test]
+fn the_live_view_starts_the_logger_without_a_log_file() {
+    let c = parse(
+        "[process.logger]\n[process.logger.params]\ndisplay_hz = 25.0\n\
+         [process.motion.params]\nxi = 0.5\n[process.simulator]\n",
+    )
+    .unwrap();
+    let mut s = settings();
+    s.foxglove = Some("127.0.0.1:9000".into());
+    let p = plan(&c, &s, Path::new("/x/capstep")).unwrap();
+    assert_eq!(p[0].name, "logger");
+    assert_eq!(
+        p[0].display(),
+        "/x/capstep node logger --instance t1 --control-hz 100 --physics-hz 1000 --lockstep \
+         --params-json {\"display_hz\":25.0} --foxglove 127.0.0.1:9000 --console-stdin \
+         --launch-file t/launch.toml --params motion={\"xi\":0.5}"
+    );
+    // A bad display rate names its key.
+    let e = parse("[process.logger]\n[process.logger.params]\ndisplay_hz = 0.0\n").unwrap_err();
+    assert!(e.to_string().contains("display_hz"), "{e}");
+    let e = parse("[process.logger]\n[process.logger.params]\nrate = 1.0\n").unwrap_err();
+    assert!(e.to_string().contains("rate"), "{e}");
 }
 
 #[test]

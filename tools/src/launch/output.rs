@@ -77,7 +77,10 @@ impl Console {
             .name("console-tee".into())
             .spawn(move || {
                 for line in rx {
-                    if writeln!(input, "{line}").and_then(|()| input.flush()).is_err() {
+                    if writeln!(input, "{line}")
+                        .and_then(|()| input.flush())
+                        .is_err()
+                    {
                         break;
                     }
                 }

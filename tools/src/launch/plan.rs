@@ -201,9 +201,11 @@ fn plan_one(
                     // The layers' params, as they ran (the logger's own
                     // come with --params-json).
                     for q in cfg.enabled() {
-                        if let Some(j) = q.params.as_ref().filter(|_| {
-                            crate::logger::meta::LAYERS.contains(&q.name.as_str())
-                        }) {
+                        if let Some(j) = q
+                            .params
+                            .as_ref()
+                            .filter(|_| crate::logger::meta::LAYERS.contains(&q.name.as_str()))
+                        {
                             push("--params", Some(format!("{}={j}", q.name)));
                         }
                     }

@@ -1,8 +1,9 @@
 //! Every channel the logger writes and serves, built from the message types:
 //!
-//! - each capstep bus topic `/<topic>`: schema `capstep/msg/<Type>`, ros2msg
-//!   + cdr, generated from the struct ([`super::ros2`]), so a field added to
-//!   a message is in the log and the live view with no edit here;
+//! - each capstep bus topic `/<topic>`: schema `capstep/msg/<Type>`
+//!   (ros2msg and cdr), generated from the struct ([`super::ros2`]), so a
+//!   field added to a message is in the log and the live view with no edit
+//!   here;
 //! - `/tf` (`foxglove.FrameTransforms`) and `/markers`
 //!   (`foxglove.SceneUpdate`), protobuf, the Foxglove SDK's own schemas, at
 //!   the display rate;
@@ -53,7 +54,8 @@ impl TopicVisitor for Spec {
 
 /// The channel of a Foxglove SDK message type `M` on `topic`.
 pub fn sdk<M: Encode>(topic: &str) -> anyhow::Result<ChannelSpec> {
-    let s = M::get_schema().ok_or_else(|| anyhow::anyhow!("{topic}: the SDK type has no schema"))?;
+    let s =
+        M::get_schema().ok_or_else(|| anyhow::anyhow!("{topic}: the SDK type has no schema"))?;
     Ok(ChannelSpec {
         topic: topic.to_owned(),
         schema_name: s.name,
@@ -118,7 +120,13 @@ mod tests {
         for t in TOPICS {
             assert!(topics.contains(&mcap_topic(t).as_str()), "{t}");
         }
-        for t in ["/events", TF_TOPIC, MARKERS_TOPIC, LOG_TOPIC, ROBOT_DESCRIPTION_TOPIC] {
+        for t in [
+            "/events",
+            TF_TOPIC,
+            MARKERS_TOPIC,
+            LOG_TOPIC,
+            ROBOT_DESCRIPTION_TOPIC,
+        ] {
             assert!(topics.contains(&t), "{t}");
         }
         let tf = all.iter().find(|c| c.topic == TF_TOPIC).unwrap();
@@ -129,7 +137,10 @@ mod tests {
         assert_eq!(log.schema_name, "foxglove.Log");
         let s = all.iter().find(|c| c.topic == "/state").unwrap();
         assert_eq!(s.schema_name, "capstep/msg/State");
-        assert_eq!((s.schema_encoding.as_str(), s.message_encoding.as_str()), ("ros2msg", "cdr"));
+        assert_eq!(
+            (s.schema_encoding.as_str(), s.message_encoding.as_str()),
+            ("ros2msg", "cdr")
+        );
         // The URDF: length (with its NUL) after the encapsulation header.
         let urdf = robot_description();
         let n = u32::from_le_bytes(urdf[4..8].try_into().unwrap()) as usize;

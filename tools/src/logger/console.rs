@@ -9,9 +9,9 @@
 //! are INFO, and a panic is FATAL.
 
 use std::io::BufRead;
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::mpsc::{sync_channel, Receiver, TrySendError};
 use std::sync::Arc;
-use std::sync::atomic::{AtomicU64, Ordering};
 
 use foxglove::messages::log::Level;
 use foxglove::messages::{Log, Timestamp};
@@ -117,7 +117,10 @@ mod tests {
         let (l, m) = level_of("2026-12-18T06:29:00.123456Z  WARN capstep_balance::node: held k=3");
         assert_eq!(l, Level::Warning);
         assert_eq!(m, "capstep_balance::node: held k=3");
-        assert_eq!(level_of("2026-12-18T06:29:00.1Z ERROR x: y").0, Level::Error);
+        assert_eq!(
+            level_of("2026-12-18T06:29:00.1Z ERROR x: y").0,
+            Level::Error
+        );
         assert_eq!(level_of(" INFO capstep: ready").0, Level::Info);
         assert_eq!(level_of("ready"), (Level::Info, "ready"));
         assert_eq!(level_of("INFORMATION").0, Level::Info);

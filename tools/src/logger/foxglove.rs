@@ -16,8 +16,8 @@ use capstep_interfaces::{GroundTruth, Sensors, StepPlan, LAMBDA_LEFT_SUPPORT};
 use capstep_model::angle::yaw;
 use capstep_model::robot::{FootGeometry, Robot};
 use foxglove::messages::{
-    Color, CubePrimitive, Duration, FrameTransform, FrameTransforms, Pose, Quaternion,
-    SceneEntity, SceneUpdate, SpherePrimitive, Timestamp,
+    Color, CubePrimitive, Duration, FrameTransform, FrameTransforms, Pose, Quaternion, SceneEntity,
+    SceneUpdate, SpherePrimitive, Timestamp,
 };
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 
@@ -106,13 +106,14 @@ pub fn frame_transforms(
         unit(&truth.trunk_quat),
     );
     let mut left_out = false;
-    let mut push = |out: &mut Vec<FrameTransform>, parent: &str, child: &str, p: &Isometry3<f64>| {
-        if finite_pose(p) {
-            out.push(transform(t, parent, child, p));
-        } else {
-            left_out = true;
-        }
-    };
+    let mut push =
+        |out: &mut Vec<FrameTransform>, parent: &str, child: &str, p: &Isometry3<f64>| {
+            if finite_pose(p) {
+                out.push(transform(t, parent, child, p));
+            } else {
+                left_out = true;
+            }
+        };
     let Some(((trunk, trunk_b), legs)) = poses.split_first() else {
         return (FrameTransforms { transforms: out }, false);
     };
@@ -382,7 +383,7 @@ mod tests {
         let (v, left_out) = v;
         assert!(!left_out);
         let by_id = |id: &str| v.entities.iter().find(|x| x.id == id).unwrap().clone();
-        let pos = |p: &Option<Pose>| p.as_ref().unwrap().position.clone().unwrap();
+        let pos = |p: &Option<Pose>| p.as_ref().unwrap().position.unwrap();
         let zmp = pos(&by_id("zmp").spheres[0].pose);
         assert!((zmp.x - 0.12).abs() < 1e-12);
         assert!((zmp.y - 0.04).abs() < 1e-12);
@@ -399,7 +400,13 @@ mod tests {
         bad.com[0] = f64::NAN;
         let (v, left_out) = scene_update(&bad, Some(&plan), &foot, 9.81);
         assert!(left_out);
-        assert!(v.entities.iter().find(|e| e.id == "com").unwrap().spheres.is_empty());
+        assert!(v
+            .entities
+            .iter()
+            .find(|e| e.id == "com")
+            .unwrap()
+            .spheres
+            .is_empty());
     }
 
     #[test]

@@ -170,7 +170,8 @@ struct Viewer {
 impl Viewer {
     /// The cycle's entry, if it is displayed.
     fn at(&mut self, k: u64) -> Option<&mut Partial> {
-        (k % self.every == 0).then(|| self.pending.entry(k).or_default())
+        k.is_multiple_of(self.every)
+            .then(|| self.pending.entry(k).or_default())
     }
 
     fn update(&mut self, rec: &mut Recorder, flush_all: bool) -> anyhow::Result<()> {

@@ -125,7 +125,12 @@ impl Recorder {
         let h = *msg.header();
         self.t = self.t.max(h.t);
         let nonfinite = self.encode(msg, Some(h.k))?;
-        self.put(&mcap_topic(T::TOPIC), log_time_ns(h.t), Some(h.k), nonfinite)
+        self.put(
+            &mcap_topic(T::TOPIC),
+            log_time_ns(h.t),
+            Some(h.k),
+            nonfinite,
+        )
     }
 
     /// Records a request (no header) at the latest sim time seen.

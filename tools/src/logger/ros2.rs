@@ -91,7 +91,9 @@ impl Shape {
             (Shape::Struct(a, f), Shape::Struct(b, g)) => {
                 a == b
                     && f.len() == g.len()
-                    && f.iter().zip(g).all(|(x, y)| x.0 == y.0 && x.1.same_type(&y.1))
+                    && f.iter()
+                        .zip(g)
+                        .all(|(x, y)| x.0 == y.0 && x.1.same_type(&y.1))
             }
             _ => false,
         }
@@ -270,7 +272,10 @@ fn parse_type(t: &str) -> Result<FieldType, String> {
         let len = if n.is_empty() || n.starts_with("<=") {
             None
         } else {
-            Some(n.parse().map_err(|_| format!("bad array length in {t:?}"))?)
+            Some(
+                n.parse()
+                    .map_err(|_| format!("bad array length in {t:?}"))?,
+            )
         };
         return Ok(FieldType::Array(Box::new(parse_type(base)?), len));
     }
@@ -281,7 +286,11 @@ fn parse_type(t: &str) -> Result<FieldType, String> {
     if let Some((p, _)) = PRIMS.iter().find(|(p, _)| *p == base) {
         return Ok(FieldType::Prim(p));
     }
-    if base.is_empty() || !base.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '/') {
+    if base.is_empty()
+        || !base
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '/')
+    {
         return Err(format!("bad type {t:?}"));
     }
     Ok(FieldType::Nested(short_name(base)))
@@ -302,7 +311,10 @@ fn parse_fields(text: &str) -> Result<Vec<(String, FieldType)>, String> {
         if name.contains('=') || words.next().is_some_and(|w| w.starts_with('=')) {
             continue;
         }
-        out.push((name.to_owned(), parse_type(ty).map_err(|e| format!("line {}: {e}", i + 1))?));
+        out.push((
+            name.to_owned(),
+            parse_type(ty).map_err(|e| format!("line {}: {e}", i + 1))?,
+        ));
     }
     Ok(out)
 }
@@ -335,7 +347,10 @@ impl Layout {
     }
 
     /// Decodes `data` (CDR of this layout) into today's `T`.
-    pub fn decode<T: Serialize + DeserializeOwned + Default>(&self, data: &[u8]) -> Result<T, String> {
+    pub fn decode<T: Serialize + DeserializeOwned + Default>(
+        &self,
+        data: &[u8],
+    ) -> Result<T, String> {
         if data.len() < 4 {
             return Err("shorter than the CDR header".into());
         }
@@ -346,7 +361,10 @@ impl Layout {
         };
         let v = self.read_struct(&self.main, &mut r, 0)?;
         let shape = Shape::of(&T::default()).map_err(|e| e.0)?;
-        let mut w = Writer { out: vec![0, 1, 0, 0], pos: 0 };
+        let mut w = Writer {
+            out: vec![0, 1, 0, 0],
+            pos: 0,
+        };
         w.put(&shape, Some(&v));
         decode::<T>(&w.out).map_err(|e| e.to_string())
     }
@@ -390,7 +408,10 @@ impl Layout {
                 };
                 // Each element takes at least a byte: a bad length ends here.
                 if n > r.data.len() {
-                    return Err(format!("an array of {n} elements in {} bytes", r.data.len()));
+                    return Err(format!(
+                        "an array of {n} elements in {} bytes",
+                        r.data.len()
+                    ));
                 }
                 let mut v = Vec::with_capacity(n);
                 for _ in 0..n {
@@ -869,13 +890,18 @@ mod tests {
         assert_eq!((s.header.k, s.header.t, s.header.stamp_ns), (7, 0.035, 9));
         assert_eq!(s.c[1].to_bits(), 0x7ff8_0000_0000_0001);
         assert_eq!(s.c[2].to_bits(), (-0.0f64).to_bits());
-        assert_eq!((s.lambda, s.support_exchange, s.valid, s.steps), (-1, true, true, 12));
+        assert_eq!(
+            (s.lambda, s.support_exchange, s.valid, s.steps),
+            (-1, true, true, 12)
+        );
         assert_eq!(s.swing_foot, [1.0, 2.0, 3.0, 4.0]);
         assert_eq!(s.trunk_rpy, [0.0; 3]);
         // Today's layout decodes the same way as the plain decoder.
-        let mut g = GroundTruth::default();
-        g.foot_pos = [[1.0, 2.0, 3.0], [4.0, 5.0, 6.0]];
-        g.contact = [true, false];
+        let g = GroundTruth {
+            foot_pos: [[1.0, 2.0, 3.0], [4.0, 5.0, 6.0]],
+            contact: [true, false],
+            ..Default::default()
+        };
         encode(&g, &mut buf).unwrap();
         let layout = Layout::parse(&ros2msg::<GroundTruth>().unwrap()).unwrap();
         assert_eq!(layout.decode::<GroundTruth>(&buf).unwrap(), g);

@@ -121,7 +121,11 @@ impl Log {
                 Record::Schema { header, data } => {
                     schemas.insert(
                         header.id,
-                        (header.name.clone(), header.encoding.clone(), data.into_owned()),
+                        (
+                            header.name.clone(),
+                            header.encoding.clone(),
+                            data.into_owned(),
+                        ),
                     );
                 }
                 Record::Channel(c) => {
