@@ -365,3 +365,75 @@ fn sensor_faults_are_logged_bit_exactly_held_by_the_layers_and_verified_by_repla
     assert_eq!(topic("/state")["nonfinite"], 0, "{counts}");
     let _ = std::fs::remove_dir_all(&d);
 }
+
+/// The JSON log fixture, written by capstep main at b2ac1bb (jsonschema +
+/// json, NaN and ±∞ as `<field>!` strings; its scenario is beside it).
+const JSON_FIXTURE: &str = concat!(
+    env!("CARGO_MANIFEST_DIR"),
+    "/tests/fixtures/json-log-b2ac1bb.mcap"
+);
+
+/// Logs written before the switch to ROS 2 CDR still work: `replay
+/// --verify` reads every layer's inputs and outputs (it may find a layer
+/// changed since, exit 1, but never fails to read: exit 2), `plot` draws
+/// them, `replay` republishes them, and the Python reader finds the NaN
+/// payload, ±∞ and -0.0 that the fixture's scenario injected.
+#[test]
+fn a_json_log_of_the_old_logger_still_replays_verifies_and_plots() {
+    let d = dir("json-fixture");
+    for layer in ["estimator", "balance", "motion"] {
+        let v = Command::new(EXE)
+            .args(["replay", JSON_FIXTURE, "--verify", layer])
+            .output()
+            .unwrap();
+        let out = String::from_utf8_lossy(&v.stdout);
+        assert!(
+            matches!(v.status.code(), Some(0 | 1)),
+            "verify {layer}: {out}{}",
+            String::from_utf8_lossy(&v.stderr)
+        );
+        assert!(
+            out.contains(&format!("{layer}: 51 cycles, 51 compared")),
+            "{layer}: {out}"
+        );
+    }
+    let png = d.join("fig5.png");
+    let o = Command::new(EXE)
+        .args(["plot", JSON_FIXTURE, "-o", png.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(0), "{o:?}");
+    assert_eq!(&std::fs::read(&png).unwrap()[..4], b"\x89PNG");
+    let inst = format!("logtest-fixture-{}", std::process::id());
+    let o = Command::new(EXE)
+        .args(["replay", JSON_FIXTURE, "--speed", "0", "--linger", "0"])
+        .args(["--topics", "sensors,state", "--instance", &inst])
+        .output()
+        .unwrap();
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(o.status.code(), Some(0), "{out}");
+    assert!(out.contains("replayed 102 messages"), "{out}");
+
+    let Some(py) = python_read(std::path::Path::new(JSON_FIXTURE)) else {
+        return;
+    };
+    let mut got: Vec<(u64, String)> = py["specials"]["/sensors"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|e| (e[0].as_u64().unwrap(), e[2].as_str().unwrap().to_owned()))
+        .collect();
+    got.dedup();
+    let want: Vec<(u64, String)> = [
+        (20, "7ff8000000000000"),
+        (24, "fff8000000000001"),
+        (28, "7ff0000000000000"),
+        (32, "fff0000000000000"),
+        (36, "8000000000000000"),
+    ]
+    .iter()
+    .map(|(k, b)| (*k, (*b).to_owned()))
+    .collect();
+    assert_eq!(got, want);
+    let _ = std::fs::remove_dir_all(&d);
+}

@@ -25,6 +25,7 @@ import struct
 import sys
 from collections import defaultdict
 
+from mcap.decoder import DecoderFactory
 from mcap.reader import make_reader
 from mcap_protobuf.decoder import DecoderFactory as ProtobufDecoderFactory
 from mcap_ros2.decoder import DecoderFactory as Ros2DecoderFactory
@@ -97,6 +98,15 @@ def json_leaves(value, path, out, exact=False):
         out.append((path, "i", value))
 
 
+class JsonDecoderFactory(DecoderFactory):
+    """json messages (JSON logs of older capstep versions)."""
+
+    def decoder_for(self, message_encoding, schema):
+        if message_encoding == "json":
+            return json.loads
+        return None
+
+
 def main():
     path = sys.argv[1]
     reference = None
@@ -116,7 +126,12 @@ def main():
     compared_floats = 0
     with open(path, "rb") as f:
         reader = make_reader(
-            f, decoder_factories=[Ros2DecoderFactory(), ProtobufDecoderFactory()]
+            f,
+            decoder_factories=[
+                Ros2DecoderFactory(),
+                ProtobufDecoderFactory(),
+                JsonDecoderFactory(),
+            ],
         )
         summary = reader.get_summary()
         for schema, channel, message, decoded in reader.iter_decoded_messages():
@@ -132,11 +147,9 @@ def main():
             if channel.message_encoding == "cdr":
                 ros2_leaves(decoded, "", leaves)
             else:
-                json_leaves(json.loads(message.data), "", leaves)
-            k = None
+                json_leaves(decoded, "", leaves)
+            k = next((v for p, _, v in leaves if p == "header.k"), None)
             for p, kind, v in leaves:
-                if p == "header.k":
-                    k = v
                 if kind == "f" and is_special(v):
                     specials[topic].append([k, p, v])
             if k is not None and topic not in first_k:

@@ -113,6 +113,53 @@ pub fn all() -> anyhow::Result<Vec<ChannelSpec>> {
 mod tests {
     use super::*;
 
+    /// The Foxglove layout shipped in the repository names only topics and
+    /// fields that exist: a renamed field fails here, not in someone's app.
+    #[test]
+    fn the_foxglove_layout_names_real_topics_and_fields() {
+        let text = include_str!("../../../foxglove/capstep-layout.json");
+        let layout: serde_json::Value = serde_json::from_str(text).unwrap();
+        let all = all().unwrap();
+        let spec = |t: &str| all.iter().find(|c| c.topic == t);
+        let cfg = layout["configById"].as_object().unwrap();
+        let mut paths = 0;
+        for (id, panel) in cfg {
+            for p in panel["paths"].as_array().into_iter().flatten() {
+                let path = p["value"].as_str().unwrap();
+                let (topic, field) = path.split_once('.').unwrap();
+                let c = spec(topic).unwrap_or_else(|| panic!("{id}: no topic {topic}"));
+                let (name, index) = field.split_once('[').unwrap_or((field, ""));
+                let text = String::from_utf8_lossy(&c.schema_data).into_owned();
+                let main = text.split("====").next().unwrap();
+                let line = main
+                    .lines()
+                    .find(|l| l.split_whitespace().nth(1) == Some(name))
+                    .unwrap_or_else(|| panic!("{id}: {topic} has no field {name}"));
+                if let Some(i) = index.strip_suffix(']') {
+                    // `float64[4] c`: the array's length.
+                    let ty = line.split_whitespace().next().unwrap();
+                    let n: usize = ty
+                        .split_once('[')
+                        .and_then(|(_, r)| r.strip_suffix(']'))
+                        .and_then(|n| n.parse().ok())
+                        .unwrap_or_else(|| panic!("{id}: {path}: {line} is not an array"));
+                    assert!(
+                        i.parse::<usize>().unwrap() < n,
+                        "{id}: {path} beyond {line}"
+                    );
+                }
+                paths += 1;
+            }
+        }
+        assert!(paths >= 6);
+        let urdf = &cfg["3D!robot"]["layers"]["robot"];
+        assert_eq!(urdf["topic"], ROBOT_DESCRIPTION_TOPIC);
+        for t in cfg["3D!robot"]["topics"].as_object().unwrap().keys() {
+            assert!(spec(t).is_some(), "{t}");
+        }
+        assert!(spec(cfg["RosOut!log"]["topicToRender"].as_str().unwrap()).is_some());
+    }
+
     #[test]
     fn every_topic_has_its_channel() {
         let all = all().unwrap();

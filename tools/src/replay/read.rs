@@ -353,6 +353,30 @@ mod tests {
         );
     }
 
+    /// A JSON log of capstep main at b2ac1bb (tools/tests/fixtures) reads
+    /// bit-exactly: the NaN, NaN payload, ±∞ and -0.0 its scenario injected.
+    #[test]
+    fn a_json_log_of_the_old_logger_reads_bit_exact() {
+        let path = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/tests/fixtures/json-log-b2ac1bb.mcap"
+        );
+        let log = Log::read(Path::new(path)).unwrap();
+        assert_eq!(log.damage, None);
+        assert_eq!(log.channels["/sensors"].message_encoding, "json");
+        let s: Vec<Sensors> = log.messages().unwrap();
+        assert_eq!(s.len(), 51);
+        assert!(s.iter().enumerate().all(|(i, m)| m.header.k == i as u64));
+        assert_eq!(s[20].q.left.knee.to_bits(), 0x7ff8_0000_0000_0000);
+        assert_eq!(s[24].gyro[1].to_bits(), 0xfff8_0000_0000_0001);
+        assert_eq!(s[28].accel[2], f64::INFINITY);
+        assert_eq!(s[32].foot_force[0], f64::NEG_INFINITY);
+        assert_eq!(s[36].qd.right.ankle_roll.to_bits(), (-0.0f64).to_bits());
+        assert!(s[23].gyro.iter().all(|v| v.is_finite()));
+        let states: Vec<capstep_interfaces::State> = log.messages().unwrap();
+        assert_eq!(states.len(), 51);
+    }
+
     #[test]
     fn nan_infinities_negative_zero_and_nan_payloads_read_back_bit_exact() {
         let path =
