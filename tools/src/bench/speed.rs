@@ -1,6 +1,8 @@
 //! `capstep bench --speed`: lockstep sim speed of the full pipeline with
-//! logging, against the bare simulator stepping the same robot (same
-//! physics parameters and rates) with no controller (`--hold`).
+//! logging, and without, against the bare simulator stepping the same robot
+//! (same physics parameters and rates) with no controller (`--hold`); and
+//! what the logged run cost: log bytes per sim second, the logger's CPU per
+//! cycle, dropped messages.
 
 use std::collections::BTreeMap;
 use std::process::{Command, ExitCode, Stdio};
@@ -53,6 +55,20 @@ pub struct SpeedResult {
     pub pipeline: SpeedRun,
     /// Whether the pipeline run was logged (the launch file has a logger).
     pub logged: bool,
+    /// The same pipeline without the logger (the run of median speed).
+    pub unlogged: SpeedRun,
+    /// unlogged.sim_speed / bare.sim_speed.
+    pub ratio_unlogged: f64,
+    /// pipeline.sim_speed / unlogged.sim_speed: what logging costs (target ≥ 0.95).
+    pub logged_vs_unlogged: f64,
+    /// Sim speed of every unlogged run, in order.
+    pub unlogged_all: Vec<f64>,
+    /// The logged runs' MCAP files, bytes per sim second (each run).
+    pub log_bytes_per_sim_s: Vec<f64>,
+    /// The logger's CPU time per cycle in the logged runs, µs (each run).
+    pub logger_cpu_us_per_cycle: Vec<f64>,
+    /// Messages the logger lost (all logged runs).
+    pub log_dropped: u64,
     /// The simulator alone, joints held (`capstep node simulator --hold`).
     pub bare: SpeedRun,
     /// pipeline.sim_speed / bare.sim_speed of the median runs (target ≥ 0.8).
@@ -109,34 +125,55 @@ fn bare_run(
     SpeedRun::from_report(&read_json(&report)?)
 }
 
-/// A completed pipeline run: its speed, CPU use per process, and whether
-/// the robot fell.
-type PipelineRun = (SpeedRun, BTreeMap<String, f64>, bool);
+/// A completed pipeline run.
+struct PipelineRun {
+    speed: SpeedRun,
+    /// CPU use per process, % of one core.
+    cpu: BTreeMap<String, f64>,
+    fell: bool,
+    /// The log's size, bytes, and the messages it lost (logged runs).
+    log: Option<(u64, u64)>,
+}
 
-/// One run of the logged pipeline in lockstep; `None` when it did not
-/// complete (then the launcher's exit code).
+/// One run of the pipeline in lockstep, logged or not; `Err` when it did
+/// not complete (then the launcher's exit code).
 fn pipeline_run(
     cfg: &LaunchConfig,
     duration: f64,
     instance: &str,
     i: usize,
+    logged: bool,
 ) -> anyhow::Result<Result<PipelineRun, ExitCode>> {
     let tmp = std::env::temp_dir();
-    let report = tmp.join(format!("capstep-{instance}-speed-{i}.json"));
-    let log = tmp.join(format!("capstep-{instance}-speed-{i}.mcap"));
-    let mut largs = launch_args(&format!("{instance}-{i}"), duration, report.clone(), false);
-    largs.log = Some(log.clone());
+    let tag = if logged { "speed" } else { "speed-nolog" };
+    let report = tmp.join(format!("capstep-{instance}-{tag}-{i}.json"));
+    let log = tmp.join(format!("capstep-{instance}-{tag}-{i}.mcap"));
+    let mut largs = launch_args(
+        &format!("{instance}-{tag}-{i}"),
+        duration,
+        report.clone(),
+        false,
+    );
+    // Without a log file (and no live view) the launcher starts no logger.
+    largs.log = logged.then(|| log.clone());
     let sampler = Sampler::start(Duration::from_millis(200));
     let code = super::quiet(|| launch::run_config(cfg.clone(), largs));
     let (cpu, _) = super::procstat::split(sampler.finish());
     let code = code?;
+    let size = std::fs::metadata(&log).map(|m| m.len()).ok();
     let _ = std::fs::remove_file(&log);
     let j = read_json(&report)?;
     if j.get("outcome").and_then(|o| o.as_str()) != Some("completed") {
         return Ok(Err(code));
     }
     let fell = j.get("fell").and_then(|f| f.as_bool()).unwrap_or(false);
-    Ok(Ok((SpeedRun::from_report(&j)?, cpu, fell)))
+    let dropped = j["log"]["dropped"].as_u64().unwrap_or(0);
+    Ok(Ok(PipelineRun {
+        speed: SpeedRun::from_report(&j)?,
+        cpu,
+        fell,
+        log: size.filter(|_| logged).map(|s| (s, dropped)),
+    }))
 }
 
 /// The run of median sim speed.
@@ -156,41 +193,69 @@ pub fn run(
     let load = load_average();
     let logged = cfg.enabled().any(|p| p.name == "logger");
     let repeat = args.repeat.max(1);
-    // Alternate bare and pipeline runs: the machine's load drifts.
-    let (mut bares, mut pipes, mut cpu, mut fell) =
-        (Vec::new(), Vec::new(), BTreeMap::new(), false);
+    // Alternate bare, logged and unlogged runs: the machine's load drifts.
+    let (mut bares, mut pipes, mut unlogged, mut cpu, mut fell) =
+        (Vec::new(), Vec::new(), Vec::new(), BTreeMap::new(), false);
+    let (mut bytes, mut logger_cpu, mut dropped) = (Vec::new(), Vec::new(), 0);
     for i in 0..repeat {
         eprintln!(
             "capstep bench: {}/{repeat}: bare simulator ({duration} s, held)...",
             i + 1
         );
         bares.push(bare_run(&cfg, duration, instance, i)?);
-        eprintln!(
-            "capstep bench: {}/{repeat}: pipeline, lockstep, logged ({duration} s)...",
-            i + 1
-        );
-        match pipeline_run(&cfg, duration, instance, i)? {
-            Ok((run, c, f)) => {
-                pipes.push(run);
-                cpu = c;
-                fell |= f;
+        for log in [true, false].into_iter().filter(|l| logged || !l) {
+            eprintln!(
+                "capstep bench: {}/{repeat}: pipeline, lockstep, {} ({duration} s)...",
+                i + 1,
+                if log { "logged" } else { "not logged" }
+            );
+            let run = match pipeline_run(&cfg, duration, instance, i, log)? {
+                Ok(run) => run,
+                Err(code) => {
+                    eprintln!("capstep bench: the pipeline run did not complete");
+                    return Ok(code);
+                }
+            };
+            fell |= run.fell;
+            if let Some((size, d)) = run.log {
+                bytes.push(size as f64 / duration);
+                dropped += d;
+                if let Some(pct) = run.cpu.get("logger") {
+                    let cycles = run.speed.cycles.max(1) as f64;
+                    logger_cpu.push(pct / 100.0 * run.speed.wall_s / cycles * 1e6);
+                }
             }
-            Err(code) => {
-                eprintln!("capstep bench: the pipeline run did not complete");
-                return Ok(code);
+            if log || !logged {
+                cpu = run.cpu;
+                pipes.push(run.speed);
+            } else {
+                unlogged.push(run.speed);
             }
         }
     }
     let pipeline_all: Vec<f64> = pipes.iter().map(|r| r.sim_speed).collect();
     let bare_all: Vec<f64> = bares.iter().map(|r| r.sim_speed).collect();
+    let unlogged_all: Vec<f64> = unlogged.iter().map(|r| r.sim_speed).collect();
     let (pipeline, bare) = (median(pipes), median(bares));
+    let unlogged = if unlogged.is_empty() {
+        pipeline.clone()
+    } else {
+        median(unlogged)
+    };
     let result = SpeedResult {
         rate_hz: control_hz,
         physics_hz,
         duration_s: duration,
         ratio: ratio(pipeline.sim_speed, bare.sim_speed),
+        ratio_unlogged: ratio(unlogged.sim_speed, bare.sim_speed),
+        logged_vs_unlogged: ratio(pipeline.sim_speed, unlogged.sim_speed),
         pipeline,
         logged,
+        unlogged,
+        unlogged_all,
+        log_bytes_per_sim_s: bytes,
+        logger_cpu_us_per_cycle: logger_cpu,
+        log_dropped: dropped,
         bare,
         pipeline_all,
         bare_all,
@@ -205,6 +270,8 @@ pub fn run(
              pipeline{}: {:.2} sim s per wall s ({:.2} s wall)\n\
              bare simulator (held): {:.2} sim s per wall s ({:.2} s wall)\n\
              ratio: {:.3} (target >= 0.8)\n\
+             without the logger: {:.2} sim s per wall s, ratio {:.3}; logged / unlogged {:.3} (target >= 0.95)\n\
+             log: {} bytes per sim s, logger CPU {} µs per cycle, {} dropped\n\
              pipeline CPU (% of one core, last run): {}",
             result.rate_hz,
             result.physics_hz,
@@ -219,6 +286,12 @@ pub fn run(
             result.bare.sim_speed,
             result.bare.wall_s,
             result.ratio,
+            result.unlogged.sim_speed,
+            result.ratio_unlogged,
+            result.logged_vs_unlogged,
+            list(&result.log_bytes_per_sim_s, 0),
+            list(&result.logger_cpu_us_per_cycle, 1),
+            result.log_dropped,
             result
                 .cpu
                 .iter()
@@ -228,6 +301,15 @@ pub fn run(
         ));
     }
     Ok(ExitCode::from(if fell { exit::FAILED } else { exit::OK }))
+}
+
+/// Numbers with `decimals`, comma-separated; "-" for none.
+fn list(v: &[f64], decimals: usize) -> String {
+    if v.is_empty() {
+        return "-".into();
+    }
+    let s: Vec<String> = v.iter().map(|x| format!("{x:.decimals$}")).collect();
+    s.join(", ")
 }
 
 /// `pipeline / bare`, 0 when the bare speed is not positive.
