@@ -566,9 +566,16 @@ fn the_repository_launch_file_runs_the_whole_pipeline_with_a_log() {
     assert_eq!(rep["missed_deadlines"], 0);
     // Every controller cycle came back: the latency has one sample per cycle.
     assert_eq!(rep["latency_us"]["samples"], n, "{rep}");
-    // The log: every topic of every cycle (k = 0..=n, 10 topics), nothing dropped.
+    // The log: every control topic of every cycle (k = 0..=n, 8 topics),
+    // the display topics (/tf, /markers) every few cycles, the URDF, and
+    // the console lines (/log), nothing dropped.
     assert_eq!(rep["log"]["cycles"], n + 1, "{rep}");
-    assert_eq!(rep["log"]["messages"], 10 * (n + 1), "{rep}");
+    let shown = n / common::display_every(common::control_hz()) + 1;
+    let console = rep["log"]["messages"].as_u64().unwrap() - (8 * (n + 1) + 2 * shown + 1);
+    assert!(
+        (5..1000).contains(&console),
+        "{console} console lines: {rep}"
+    );
     assert_eq!(rep["log"]["dropped"], 0, "{rep}");
     let names: Vec<_> = rep["processes"]
         .as_array()

@@ -23,20 +23,6 @@ const CYCLE_TOPICS: [&str; 8] = [
     "/ground_truth",
 ];
 
-/// Every how many cycles the display topics (/tf, /markers) have a message
-/// at `control_hz`, by the repository launch file's `display_hz` (50 Hz
-/// when it sets none).
-fn display_every(control_hz: f64) -> u64 {
-    let f = concat!(env!("CARGO_MANIFEST_DIR"), "/../launch.toml");
-    let t: toml::Table = std::fs::read_to_string(f).unwrap().parse().unwrap();
-    let hz = t["process"]["logger"]
-        .get("params")
-        .and_then(|p| p.get("display_hz"))
-        .and_then(|v| v.as_float())
-        .unwrap_or(50.0);
-    ((control_hz / hz).round() as u64).max(1)
-}
-
 /// `python3` with the `mcap` package and its decoders (installed from PyPI
 /// when missing, pinned), or `None` when there is no python3 at all.
 fn python_with_mcap() -> Option<&'static str> {
@@ -94,7 +80,7 @@ fn a_lockstep_run_logs_every_cycle_and_python_mcap_decodes_it() {
     let counts = run_pipeline("py", &log, "2");
     // 2 s at 100 Hz: cycles k = 0..=200 are published; the display topics
     // have every n-th of them.
-    let every = display_every(100.0);
+    let every = common::display_every(100.0);
     let shown = 200 / every + 1;
     assert_eq!(counts["cycles"], 201, "{counts}");
     assert_eq!(counts["dropped"], 0, "{counts}");
@@ -352,7 +338,7 @@ fn sensor_faults_are_logged_bit_exactly_held_by_the_layers_and_verified_by_repla
     let counts = &py["metadata"]["capstep.counts"];
     let topic = |t: &str| -> Value { serde_json::from_str(counts[t].as_str().unwrap()).unwrap() };
     assert_eq!(topic("/sensors")["nonfinite"], 9, "{counts}");
-    let every = display_every(common::control_hz());
+    let every = common::display_every(common::control_hz());
     let mut bad_q: Vec<u64> = want
         .iter()
         .filter(|(_, f, bits)| f.starts_with("q.") && bits != "8000000000000000")

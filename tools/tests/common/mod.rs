@@ -39,6 +39,20 @@ pub fn control_hz() -> f64 {
     t["control_hz"].as_float().expect("launch.toml: control_hz")
 }
 
+/// Every how many cycles the display topics (/tf, /markers) have a message
+/// at `control_hz`, by the repository launch file's `display_hz` (50 Hz
+/// when it sets none).
+pub fn display_every(control_hz: f64) -> u64 {
+    let f = concat!(env!("CARGO_MANIFEST_DIR"), "/../launch.toml");
+    let t: toml::Table = std::fs::read_to_string(f).unwrap().parse().unwrap();
+    let hz = t["process"]["logger"]
+        .get("params")
+        .and_then(|p| p.get("display_hz"))
+        .and_then(|v| v.as_float())
+        .unwrap_or(50.0);
+    ((control_hz / hz).round() as u64).max(1)
+}
+
 /// Cycles in `seconds` at the repository launch file's control rate.
 pub fn cycles_in(seconds: f64) -> u64 {
     (seconds * control_hz()).round() as u64
