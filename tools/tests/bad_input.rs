@@ -225,3 +225,47 @@ fn cli_values_out_of_range_are_rejected_or_clamped_with_a_warning() {
     assert_eq!(out.status.code(), Some(2));
     let _ = std::fs::remove_dir_all(&d);
 }
+
+/// `--foxglove` with an address that is not HOST:PORT is refused before
+/// anything starts; one whose port is taken fails the logger at start-up
+/// with the address in the message (exit 2), before the simulator runs.
+#[test]
+fn a_bad_or_busy_live_view_address_exits_2_and_says_why() {
+    let d = dir("foxglove");
+    let m = marker(&d);
+    for addr in ["8765", "localhost:port", "host:70000", ":8765"] {
+        rejected(
+            &d,
+            &m,
+            &["--foxglove", addr],
+            "--foxglove: expected HOST:PORT",
+        );
+    }
+    let taken = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    let addr = taken.local_addr().unwrap().to_string();
+    let text = "[process.logger]\n[process.simulator]\n";
+    let f = d.join("busy.toml");
+    std::fs::write(&f, text).unwrap();
+    let inst = format!("bad-busy-{}", std::process::id());
+    let out = run(
+        &d,
+        &[
+            "launch",
+            f.to_str().unwrap(),
+            "--lockstep",
+            "--duration",
+            "1",
+            "--instance",
+            &inst,
+            "--foxglove",
+            &addr,
+        ],
+    );
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains(&format!("--foxglove: cannot serve on {addr}")),
+        "{err}"
+    );
+    drop(taken);
+}

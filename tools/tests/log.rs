@@ -127,7 +127,10 @@ fn a_lockstep_run_logs_every_cycle_and_python_mcap_decodes_it() {
     assert_eq!(r["schemas"]["/tf"], "foxglove.FrameTransforms");
     assert_eq!(r["schemas"]["/markers"], "foxglove.SceneUpdate");
     assert_eq!(r["schemas"]["/robot_description"], "std_msgs/msg/String");
-    assert_eq!(r["schemas"]["/log"], "foxglove.Log");
+    assert_eq!(
+        r["encodings"]["/log"],
+        serde_json::json!(["protobuf", "protobuf"])
+    );
     assert_eq!(r["compression"], serde_json::json!(["zstd"]));
     assert!(r["chunks"].as_u64().unwrap() >= 1);
     let m = &r["metadata"];

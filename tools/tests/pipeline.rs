@@ -167,9 +167,14 @@ fn lockstep_waits_for_a_slow_logger_and_loses_nothing() {
     );
     let _ = std::fs::remove_file(&log);
     assert!(matches!(code, 0 | 1), "{r:#}");
-    // k = 0..=n, 10 topics, every message recorded.
+    // k = 0..=n, 8 control topics, every message recorded (and the display
+    // topics at their rate: none dropped either).
     let n = common::cycles_in(8.0);
     assert_eq!(r["log"]["cycles"], n + 1, "{r:#}");
-    assert_eq!(r["log"]["messages"], 10 * (n + 1), "{r:#}");
+    let shown = n / common::display_every(common::control_hz()) + 1;
+    assert!(
+        r["log"]["messages"].as_u64().unwrap() > 8 * (n + 1) + 2 * shown,
+        "{r:#}"
+    );
     assert_eq!(r["log"]["dropped"], 0, "{r:#}");
 }

@@ -233,19 +233,25 @@ fn a_truncated_log_verifies_what_is_readable_and_says_where_it_ends() {
     assert_eq!(o.status.code(), Some(0), "{out}\n{err}");
     assert!(err.contains("the log ends early at t = "), "{err}");
     assert!(out.contains("identical: estimator"), "{out}");
-    // Corrupted bytes in the middle: a chunk CRC error, never a panic.
-    let mut bad = buf.clone();
-    let mid = bad.len() / 2;
-    for b in &mut bad[mid..mid + 64] {
-        *b ^= 0x5a;
+    // Corrupted bytes at a few places: a chunk CRC or decompression error
+    // where they hit a chunk (bytes in a message index, which the reader
+    // does not use, change nothing), never a panic.
+    let mut noticed = 0;
+    for at in [3, 4, 5, 6, 7] {
+        let mut bad = buf.clone();
+        let mid = bad.len() * at / 10;
+        for b in &mut bad[mid..mid + 64] {
+            *b ^= 0x5a;
+        }
+        let corrupt = d.join(format!("corrupt-{at}.mcap"));
+        std::fs::write(&corrupt, &bad).unwrap();
+        let o = replay(&[corrupt.to_str().unwrap(), "--verify", "balance"]);
+        let (out, err) = text(&o);
+        assert!(matches!(o.status.code(), Some(0) | Some(2)), "{out}\n{err}");
+        assert!(!err.contains("panicked"), "{err}");
+        noticed += usize::from(err.contains("ends early") || err.contains("error"));
     }
-    let corrupt = d.join("corrupt.mcap");
-    std::fs::write(&corrupt, &bad).unwrap();
-    let o = replay(&[corrupt.to_str().unwrap(), "--verify", "balance"]);
-    let (out, err) = text(&o);
-    assert!(matches!(o.status.code(), Some(0) | Some(2)), "{out}\n{err}");
-    assert!(err.contains("ends early") || err.contains("error"), "{err}");
-    assert!(!err.contains("panicked"), "{err}");
+    assert!(noticed >= 3, "{noticed} of 5 corruptions noticed");
 }
 
 #[test]

@@ -1,6 +1,7 @@
 #!/usr/bin/env python3
 """Continuity of the joint targets across hot-swaps, from a capstep log
-(read with the Python `mcap` package, independent of capstep's reader).
+(read with the Python `mcap` package and its ROS 2 decoder,
+`mcap-ros2-support`, independent of capstep's reader).
 
 Prints one JSON object:
 - cycles: cycles with JointTargets; duplicates: cycles published more than
@@ -14,6 +15,18 @@ import json
 import sys
 
 from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+
+
+def plain(m):
+    """A decoded ROS 2 message as a dict (nested messages too)."""
+    if hasattr(m, "__slots__"):
+        return {k: plain(getattr(m, k)) for k in m.__slots__}
+    if isinstance(m, (bytes, bytearray)):
+        return list(m)
+    if isinstance(m, (list, tuple)):
+        return [plain(x) for x in m]
+    return m
 
 
 def main(path):
@@ -22,9 +35,12 @@ def main(path):
     dupes = []
     events = []
     with open(path, "rb") as f:
-        for _schema, channel, message in make_reader(f).iter_messages():
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        for _schema, channel, _message, decoded in reader.iter_decoded_messages(
+            topics=["/joint_targets", "/events"]
+        ):
             if channel.topic == "/joint_targets":
-                m = json.loads(message.data)
+                m = plain(decoded)
                 k = m["header"]["k"]
                 legs = m["q"]
                 vals = [legs[s][j] for s in ("left", "right") for j in sorted(legs[s])]
@@ -33,7 +49,7 @@ def main(path):
                 q[k] = vals
                 gen[k] = m["generation"]
             elif channel.topic == "/events":
-                events.append(json.loads(message.data))
+                events.append(plain(decoded))
     ks = sorted(q)
     gaps = [k for k in range(ks[0], ks[-1] + 1) if k not in q] if ks else []
     swaps = []
