@@ -19,13 +19,22 @@ new=${2:-${CARGO_TARGET_DIR:-target}/release/capstep}
 repeat=${3:-3}
 out=$(mktemp -d)
 echo "log-bench: results in $out" >&2
-# A launch file without a logger, for the baseline's unlogged speed (today's
-# bench --speed measures both itself).
-grep -v '^\[process\.logger\]' launch.toml > "$out/nolog.toml"
+# The baseline's launch file: today's, less the logger's params (the old
+# logger knows none); and without the logger, for the baseline's unlogged
+# speed (today's bench --speed measures both itself). Same scenario, rates
+# and layer parameters.
+# Beside launch.toml, so that its relative paths hold (/tmp-launch-*.toml is
+# ignored by git).
+basefile="tmp-launch-logbench-base-$$.toml"
+nologfile="tmp-launch-logbench-nolog-$$.toml"
+trap 'rm -f "$basefile" "$nologfile"' EXIT
+grep -v -e '^\[process\.logger\.params\]' -e '^display_hz' launch.toml > "$basefile"
+grep -v '^\[process\.logger\]' "$basefile" > "$nologfile"
 
 for who in base new; do
-  exe=$base; [ $who = new ] && exe=$new
-  "$exe" launch launch.toml --lockstep --instance "logbench-$who-$$" \
+  exe=$base; file="$basefile"
+  [ $who = new ] && exe=$new && file=launch.toml
+  "$exe" launch "$file" --lockstep --instance "logbench-$who-$$" \
     --log "$out/$who.mcap" --report "$out/$who-fig5.json" > "$out/$who-fig5.out" 2>&1
 done
 python3 - "$out" <<'PY'
@@ -43,8 +52,8 @@ PY
 
 # Speed, alternating the two binaries.
 for i in $(seq 1 "$repeat"); do
-  "$base" bench --speed --json --repeat 1 launch.toml > "$out/base-speed-$i.json" 2>/dev/null
-  "$base" bench --speed --json --repeat 1 "$out/nolog.toml" > "$out/base-speed-nolog-$i.json" 2>/dev/null
+  "$base" bench --speed --json --repeat 1 "$basefile" > "$out/base-speed-$i.json" 2>/dev/null
+  "$base" bench --speed --json --repeat 1 "$nologfile" > "$out/base-speed-nolog-$i.json" 2>/dev/null
   "$new" bench --speed --json --repeat 1 launch.toml > "$out/new-speed-$i.json" 2>/dev/null
 done
 python3 - "$out" "$repeat" <<'PY'
