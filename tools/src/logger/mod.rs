@@ -6,13 +6,13 @@
 //!
 //! # Nothing dropped in lockstep
 //! The bus gives every cycle topic a subscriber buffer of 512 samples
-//! ([`capstep_interfaces::bus::TopicOptions::CYCLE`]): 5.12 s of cycles at
-//! 100 Hz. The logger spends about 0.3 ms of CPU per cycle (10 messages, 2
-//! viewer messages, wake-ups and zstd; measured: 0.57 s for the 2001 cycles
-//! of a 20 s lockstep run) while the pipeline needs about 2 ms per lockstep
-//! cycle, so the buffer only has to absorb hiccups (a chunk's compression,
-//! the page cache); a logger more than 512 cycles behind would lose the
-//! oldest samples
+//! ([`capstep_interfaces::bus::TopicOptions::CYCLE`]): 2.56 s of cycles at
+//! 200 Hz. The logger spends about 55 µs of CPU per cycle (8 CDR messages,
+//! the display messages every 4th cycle, zstd; BENCHMARKS.md) while the
+//! pipeline needs about 1.2 ms per lockstep cycle, and drains every
+//! [`POLL_EVERY`], so the buffer only has to absorb hiccups (a chunk's
+//! compression, the page cache); a logger more than 512 cycles behind would
+//! lose the oldest samples
 //! (safe overflow never blocks a publisher). Losses are not silent: every
 //! topic's cycle numbers are checked for gaps and the gaps are reported as
 //! `dropped`, in the file (`capstep.counts`) and on stdout at exit. The
