@@ -62,19 +62,11 @@ pub struct LoggerParams {
     /// control rate: every n-th cycle, n = round(control_hz / display_hz)).
     /// The control topics are recorded every cycle.
     pub display_hz: f64,
-    /// Niceness of the logger process (and its live-view threads), 0..=19:
-    /// it has no deadline, so on a shared core the pipeline's processes go
-    /// first (in lockstep the simulator waits for it only `LOG_LAG` cycles
-    /// behind; in realtime the pipeline runs SCHED_FIFO anyway).
-    pub nice: i32,
 }
 
 impl Default for LoggerParams {
     fn default() -> Self {
-        Self {
-            display_hz: 50.0,
-            nice: 10,
-        }
+        Self { display_hz: 50.0 }
     }
 }
 
@@ -84,12 +76,6 @@ impl LoggerParams {
             return Err(format!(
                 "key 'display_hz': expected a finite rate > 0 Hz, found {}",
                 self.display_hz
-            ));
-        }
-        if !(0..=19).contains(&self.nice) {
-            return Err(format!(
-                "key 'nice': expected a niceness 0..=19, found {}",
-                self.nice
             ));
         }
         Ok(())
@@ -243,10 +229,6 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     params
         .validate()
         .map_err(|e| anyhow::anyhow!("--params-json: {e}"))?;
-    // SAFETY: setpriority(2) on this process only; no memory is involved.
-    if unsafe { libc::setpriority(libc::PRIO_PROCESS, 0, params.nice) } != 0 {
-        tracing::warn!(nice = params.nice, "cannot lower the logger's priority");
-    }
     let mut facts = RunFacts {
         instance: args.instance.clone(),
         mode: if args.realtime {
