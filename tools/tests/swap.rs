@@ -81,7 +81,24 @@ fn three_swaps_while_walking_with_pushes_and_three_refused() {
     let log = d.join("run.mcap");
     let rep = d.join("report.json");
     let scenario = concat!(env!("CARGO_MANIFEST_DIR"), "/../scenarios/swap-pushes.toml");
-    let launcher = common::spawn_lockstep_launch(None, &inst, scenario, &log, &rep);
+    // Six swaps, one of them waiting out a 1 s timeout, must fit in the
+    // 20 s lockstep run, which runs as fast as the machine allows: the
+    // logger, sleeping 1 s after each drain, holds the simulator to about
+    // 256 cycles (LOG_LAG) a second, whatever else loads the machine.
+    let repo = concat!(env!("CARGO_MANIFEST_DIR"), "/..");
+    let launch_text = std::fs::read_to_string(format!("{repo}/launch.toml"))
+        .unwrap()
+        .replace(
+            "[process.logger]",
+            "[process.logger]\nargs = [\"--test-delay-ms\", \"1000\"]",
+        )
+        .replace(
+            "scenario = \"scenarios/",
+            &format!("scenario = \"{repo}/scenarios/"),
+        );
+    let launch_file = d.join("launch.toml");
+    std::fs::write(&launch_file, launch_text).unwrap();
+    let launcher = common::spawn_lockstep_launch(Some(&launch_file), &inst, scenario, &log, &rep);
     let s = wait_cycle(&inst, common::cycles_in(2.0));
     let motion_pid = |s: &Value| {
         s["processes"]
