@@ -1,8 +1,9 @@
 //! `capstep node logger` on a real lockstep run of the pipeline: every cycle
-//! of every topic is in the file (per-topic counts = cycles, no gaps), and an
-//! independent reader, the Python `mcap` package, decodes every message by
-//! its schema and finds the same counts, the zstd chunks, the metadata and
-//! the Foxglove schemas.
+//! of every topic is in the file (per-topic counts = cycles, no gaps; the
+//! display topics at the display rate), and an independent reader, the
+//! Python `mcap` package with its ROS 2 and protobuf decoders, decodes every
+//! message by its schema and finds the same counts, the zstd chunks, the
+//! metadata and the Foxglove schemas.
 
 mod common;
 
@@ -22,8 +23,8 @@ const CYCLE_TOPICS: [&str; 8] = [
     "/ground_truth",
 ];
 
-/// `python3` with the `mcap` package (installed from PyPI when missing), or
-/// `None` when there is no python3 at all.
+/// `python3` with the `mcap` package and its decoders (installed from PyPI
+/// when missing, pinned), or `None` when there is no python3 at all.
 fn python_with_mcap() -> Option<&'static str> {
     if Command::new("python3").arg("--version").output().is_err() {
         eprintln!(
@@ -34,13 +35,20 @@ fn python_with_mcap() -> Option<&'static str> {
     }
     let has = || {
         Command::new("python3")
-            .args(["-c", "import mcap.reader"])
+            .args([
+                "-c",
+                "import mcap.reader, mcap_ros2.decoder, mcap_protobuf.decoder",
+            ])
             .status()
             .is_ok_and(|s| s.success())
     };
     if !has() {
+        let req = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/tests/clients/requirements.txt"
+        );
         let st = Command::new("python3")
-            .args(["-m", "pip", "install", "--quiet", "mcap==1.6.0"])
+            .args(["-m", "pip", "install", "--quiet", "-r", req])
             .status()
             .expect("run pip");
         assert!(
@@ -70,14 +78,21 @@ fn a_lockstep_run_logs_every_cycle_and_python_mcap_decodes_it() {
     let d = dir("python");
     let log = d.join("run.mcap");
     let counts = run_pipeline("py", &log, "2");
-    // 2 s at 100 Hz: cycles k = 0..=200 are published.
+    // 2 s at 100 Hz: cycles k = 0..=200 are published; the display topics
+    // have every n-th of them.
+    let every = common::display_every(100.0);
+    let shown = 200 / every + 1;
     assert_eq!(counts["cycles"], 201, "{counts}");
     assert_eq!(counts["dropped"], 0, "{counts}");
     assert_eq!(counts["nonfinite"], 0, "{counts}");
-    for t in CYCLE_TOPICS.iter().chain(&["/tf", "/markers"]) {
+    for t in CYCLE_TOPICS {
         assert_eq!(counts["topics"][t], 201, "{t}: {counts}");
     }
+    for t in ["/tf", "/markers"] {
+        assert_eq!(counts["topics"][t], shown, "{t}: {counts}");
+    }
     assert_eq!(counts["topics"]["/cmd_request"], 0);
+    assert_eq!(counts["topics"]["/robot_description"], 1);
 
     let Some(r) = python_read(&log) else { return };
     // A clean run has no NaN or ±∞ (negative zeros are listed too).
@@ -86,23 +101,43 @@ fn a_lockstep_run_logs_every_cycle_and_python_mcap_decodes_it() {
             assert_eq!(e[2], "8000000000000000", "{topic}: {e}");
         }
     }
-    for t in CYCLE_TOPICS.iter().chain(&["/tf", "/markers"]) {
+    for t in CYCLE_TOPICS {
         assert_eq!(r["counts"][t], 201, "{t}: {r}");
         assert_eq!(r["statistics"]["channels"][t], 201, "{t}");
-    }
-    for t in CYCLE_TOPICS {
         assert_eq!(r["first_k"][t], 0, "{t} starts at cycle 0");
+        assert_eq!(
+            r["encodings"][t],
+            serde_json::json!(["ros2msg", "cdr"]),
+            "{t}"
+        );
     }
-    assert_eq!(r["statistics"]["messages"], 201 * 10);
-    assert_eq!(r["schemas"]["/sensors"], "capstep.Sensors");
+    for t in ["/tf", "/markers"] {
+        assert_eq!(r["counts"][t], shown, "{t}: {r}");
+        assert_eq!(r["statistics"]["channels"][t], shown, "{t}");
+        assert_eq!(
+            r["encodings"][t],
+            serde_json::json!(["protobuf", "protobuf"]),
+            "{t}"
+        );
+    }
+    // The cycle topics, the display topics and the URDF (this logger was
+    // started by hand: no console lines).
+    assert_eq!(r["statistics"]["messages"], 201 * 8 + 2 * shown + 1);
+    assert_eq!(r["schemas"]["/sensors"], "capstep/msg/Sensors");
     assert_eq!(r["schemas"]["/tf"], "foxglove.FrameTransforms");
     assert_eq!(r["schemas"]["/markers"], "foxglove.SceneUpdate");
+    assert_eq!(r["schemas"]["/robot_description"], "std_msgs/msg/String");
+    assert_eq!(
+        r["encodings"]["/log"],
+        serde_json::json!(["protobuf", "protobuf"])
+    );
     assert_eq!(r["compression"], serde_json::json!(["zstd"]));
     assert!(r["chunks"].as_u64().unwrap() >= 1);
     let m = &r["metadata"];
     assert_eq!(m["capstep"]["version"], env!("CARGO_PKG_VERSION"));
     assert_eq!(m["capstep"]["mode"], "lockstep");
     assert_eq!(m["capstep"]["control_hz"], "100");
+    assert_eq!(m["capstep"]["display_hz"], "50");
     assert!(
         m["capstep"]["rapier3d"].as_str().unwrap().contains("0.36"),
         "{m}"
@@ -301,11 +336,93 @@ fn sensor_faults_are_logged_bit_exactly_held_by_the_layers_and_verified_by_repla
         }
     }
     // The logger counted the messages with non-finite values: 9 cycles of
-    // Sensors; /tf left out the links of the 5 cycles with bad joint angles.
+    // Sensors; /tf left out the links of the displayed cycles among the 5
+    // with bad joint angles.
     let counts = &py["metadata"]["capstep.counts"];
     let topic = |t: &str| -> Value { serde_json::from_str(counts[t].as_str().unwrap()).unwrap() };
     assert_eq!(topic("/sensors")["nonfinite"], 9, "{counts}");
-    assert_eq!(topic("/tf")["nonfinite"], 5, "{counts}");
+    let every = common::display_every(common::control_hz());
+    let mut bad_q: Vec<u64> = want
+        .iter()
+        .filter(|(_, f, bits)| f.starts_with("q.") && bits != "8000000000000000")
+        .map(|(k, _, _)| *k)
+        .collect();
+    bad_q.dedup();
+    assert_eq!(bad_q.len(), 5, "{bad_q:?}");
+    let shown = bad_q.iter().filter(|k| *k % every == 0).count();
+    assert_eq!(topic("/tf")["nonfinite"], shown, "{counts}");
     assert_eq!(topic("/state")["nonfinite"], 0, "{counts}");
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+/// The JSON log fixture, written by capstep main at b2ac1bb (jsonschema +
+/// json, NaN and ±∞ as `<field>!` strings; its scenario is beside it).
+const JSON_FIXTURE: &str = concat!(
+    env!("CARGO_MANIFEST_DIR"),
+    "/tests/fixtures/json-log-b2ac1bb.mcap"
+);
+
+/// Logs written before the switch to ROS 2 CDR still work: `replay
+/// --verify` reads every layer's inputs and outputs (it may find a layer
+/// changed since, exit 1, but never fails to read: exit 2), `plot` draws
+/// them, `replay` republishes them, and the Python reader finds the NaN
+/// payload, ±∞ and -0.0 that the fixture's scenario injected.
+#[test]
+fn a_json_log_of_the_old_logger_still_replays_verifies_and_plots() {
+    let d = dir("json-fixture");
+    for layer in ["estimator", "balance", "motion"] {
+        let v = Command::new(EXE)
+            .args(["replay", JSON_FIXTURE, "--verify", layer])
+            .output()
+            .unwrap();
+        let out = String::from_utf8_lossy(&v.stdout);
+        assert!(
+            matches!(v.status.code(), Some(0 | 1)),
+            "verify {layer}: {out}{}",
+            String::from_utf8_lossy(&v.stderr)
+        );
+        assert!(
+            out.contains(&format!("{layer}: 51 cycles, 51 compared")),
+            "{layer}: {out}"
+        );
+    }
+    let png = d.join("fig5.png");
+    let o = Command::new(EXE)
+        .args(["plot", JSON_FIXTURE, "-o", png.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(0), "{o:?}");
+    assert_eq!(&std::fs::read(&png).unwrap()[..4], b"\x89PNG");
+    let inst = format!("logtest-fixture-{}", std::process::id());
+    let o = Command::new(EXE)
+        .args(["replay", JSON_FIXTURE, "--speed", "0", "--linger", "0"])
+        .args(["--topics", "sensors,state", "--instance", &inst])
+        .output()
+        .unwrap();
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(o.status.code(), Some(0), "{out}");
+    assert!(out.contains("replayed 102 messages"), "{out}");
+
+    let Some(py) = python_read(std::path::Path::new(JSON_FIXTURE)) else {
+        return;
+    };
+    let mut got: Vec<(u64, String)> = py["specials"]["/sensors"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|e| (e[0].as_u64().unwrap(), e[2].as_str().unwrap().to_owned()))
+        .collect();
+    got.dedup();
+    let want: Vec<(u64, String)> = [
+        (20, "7ff8000000000000"),
+        (24, "fff8000000000001"),
+        (28, "7ff0000000000000"),
+        (32, "fff0000000000000"),
+        (36, "8000000000000000"),
+    ]
+    .iter()
+    .map(|(k, b)| (*k, (*b).to_owned()))
+    .collect();
+    assert_eq!(got, want);
     let _ = std::fs::remove_dir_all(&d);
 }
