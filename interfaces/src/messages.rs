@@ -282,8 +282,6 @@ pub struct MotionState {
     pub support_pose: [f64; 3],
     /// Last joint targets sent.
     pub q: Legs,
-    /// The joint targets sent one cycle before `q`.
-    pub q_prev: Legs,
     /// True while running the inner (open) loop.
     pub open_loop: bool,
     /// Learnt steady offset of the measured from the motion CoM position

@@ -83,8 +83,6 @@ pub struct MotionCore {
     /// Support foot pose in W by odometry: x, y, yaw.
     support_pose: [f64; 3],
     q_last: Option<Legs>,
-    /// The joint targets sent one cycle before `q_last`.
-    q_prev: Option<Legs>,
     generation: u64,
     /// Slow mean of the measured minus the motion CoM position (x, and y
     /// mirrored by λ), m: the servo sag and foot tilt the blend leaves out.
@@ -117,7 +115,6 @@ impl MotionCore {
             steps: 0,
             support_pose: [0.0; 3],
             q_last: None,
-            q_prev: None,
             generation: 0,
             bias: [0.0; 2],
         }
@@ -160,7 +157,6 @@ impl MotionCore {
         self.steps = s.steps;
         self.support_pose = s.support_pose;
         self.q_last = Some(s.q);
-        self.q_prev = Some(s.q_prev);
         self.bias = s.bias;
     }
 
@@ -273,38 +269,11 @@ impl MotionCore {
             }
             None => Legs::default(),
         };
-        let tau = match (self.params.feedforward, self.q_prev, self.q_last) {
-            (true, Some(q0), Some(q1)) => {
-                let side = support_side(self.lambda);
-                let g = capstep_model::lip::GRAVITY;
-                // Targets from before the last exchange were made standing on
-                // the other sole: until two cycles on this one, the static
-                // torques only.
-                let mode = std::env::var("FF_MODE").unwrap_or_default();
-                let history = if self.t_since < 2.0 * dt + 1e-9 || mode == "static" {
-                    [&q, &q, &q]
-                } else {
-                    [&q0, &q1, &q]
-                };
-                let mut tau = self
-                    .legs
-                    .robot()
-                    .single_support_torques(history, dt, side, g);
-                match mode.as_str() {
-                    "swing" => *side.of_mut(&mut tau) = Default::default(),
-                    "support" => *side.other().of_mut(&mut tau) = Default::default(),
-                    "noankle" => {
-                        let l = side.of_mut(&mut tau);
-                        l.ankle_pitch = 0.0;
-                        l.ankle_roll = 0.0;
-                    }
-                    _ => {}
-                }
-                tau
-            }
-            _ => Legs::default(),
+        let tau = if self.params.feedforward {
+            self.feedforward(&q, &plan)
+        } else {
+            Legs::default()
         };
-        self.q_prev = self.q_last;
         self.q_last = Some(q);
         MotionOutput {
             targets: JointTargets {
@@ -374,7 +343,6 @@ impl MotionCore {
             steps: self.steps,
             support_pose: self.support_pose,
             q: self.q_last.unwrap_or_default(),
-            q_prev: self.q_prev.unwrap_or_default(),
             open_loop: self.params.open_loop,
             bias: self.bias,
             generation: self.generation,
@@ -382,6 +350,41 @@ impl MotionCore {
     }
 
     /// Advances the motion pendulum by `t` about the pivot shifted by z.
+    /// Servo torque feed-forward: the inverse dynamics of the motion model's
+    /// own next two cycles from here (the LIP of eq. (1) about z, and the
+    /// swing foot's spline), standing on the support sole. The measured-state
+    /// blend (25) and re-plans move the targets in jumps that no servo should
+    /// be asked to accelerate; the model's prediction has none.
+    fn feedforward(&self, q: &Legs, plan: &Plan) -> Legs {
+        let (dt, c_const) = (self.dt, self.balance.params().c);
+        let mut history = [*q; 3];
+        let (mut c, mut swing, mut t_since, mut t_rem) =
+            (self.c, self.swing, self.t_since, self.t_rem);
+        for next in history.iter_mut().skip(1) {
+            for (axis, z) in [(0, self.z[0]), (2, self.z[1])] {
+                let (x, xd) = lip::propagate(c_const, c[axis] - z, c[axis + 1], dt);
+                c[axis] = x + z;
+                c[axis + 1] = xd;
+            }
+            swing.step(
+                self.goal,
+                t_since,
+                t_rem,
+                dt,
+                plan.tau,
+                self.params.step_height,
+                self.params.touchdown_speed,
+            );
+            t_since += dt;
+            t_rem = (t_rem - dt).max(0.0);
+            *next = self.legs.joint_targets(self.lambda, &c, &swing, Some(q)).0;
+        }
+        let [q0, q1, q2] = &history;
+        let (robot, side, g) = (self.legs.robot(), support_side(self.lambda), lip::GRAVITY);
+        let tau = robot.single_support_torques([q0, q1, q2], dt, side, g);
+        robot.limit_to_sole(&tau, q, side, g)
+    }
+
     fn advance_pendulum(&mut self, t: f64) {
         let c_const = self.balance.params().c;
         for (axis, z) in [(0, self.z[0]), (2, self.z[1])] {

@@ -133,10 +133,15 @@ impl GaitEvaluator {
                 self.period = dt;
             }
             if m.lambda != prev.lambda {
+                // The time left to T by this cycle's plan for the old support
+                // leg (re-planned every cycle), else by the motion's last.
+                let left = plan
+                    .filter(|p| p.valid && p.t_valid && p.lambda == prev.lambda)
+                    .map_or(prev.t_remaining, |p| p.t_step);
                 self.exchanges.push(Exchange {
                     t,
-                    planned: t + prev.t_remaining,
-                    early: prev.t_remaining > self.period + 1e-9,
+                    planned: t + left,
+                    early: left > self.period + 1e-9,
                     foot: if m.lambda == LAMBDA_LEFT_SUPPORT { 0 } else { 1 },
                 });
             }
@@ -272,10 +277,13 @@ mod tests {
         }
     }
 
-    fn plan(z: [f64; 2], at: [bool; 2]) -> StepPlan {
+    fn plan(z: [f64; 2], at: [bool; 2], lambda: i8, t_step: f64) -> StepPlan {
         StepPlan {
+            lambda,
             z,
             z_at_bound: at,
+            t_step,
+            t_valid: true,
             valid: true,
             ..StepPlan::default()
         }
@@ -296,6 +304,9 @@ mod tests {
             let t = k as f64 * dt;
             let early = n % 5 == 4;
             let switch_at = if early { next - 2.0 * dt } else { next };
+            // The balance layer's plan of this cycle, for the support leg
+            // the cycle began on.
+            let (plan_lambda, plan_t) = (lambda, next - t);
             if t >= switch_at - 1e-9 {
                 lambda = -lambda;
                 let foot = if lambda == LAMBDA_LEFT_SUPPORT { 0 } else { 1 };
@@ -312,7 +323,8 @@ mod tests {
             }
             let z = if k % 10 == 0 { [0.07, 0.0] } else { [0.01, -0.005] };
             let at = [k % 10 == 0, false];
-            g.observe(t, [0.0; 3], Some(&plan(z, at)), Some(&motion(t, lambda, next - t - dt)));
+            let p = plan(z, at, plan_lambda, plan_t.max(0.0));
+            g.observe(t, [0.0; 3], Some(&p), Some(&motion(t, lambda, next - t - dt)));
         }
         let eval = Evaluation {
             steps: footsteps.len(),

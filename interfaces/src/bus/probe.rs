@@ -127,7 +127,6 @@ impl ProbeSamples {
                 steps: s.count(),
                 support_pose: s.arr(),
                 q: s.legs(),
-                q_prev: s.legs(),
                 open_loop: true,
                 bias: s.arr(),
                 generation: u64::MAX - 1 - variant,

@@ -118,11 +118,44 @@ pub fn single_support_torques(
     tau
 }
 
+/// `tau` with the support ankle's pitch and roll torques limited to what the
+/// sole can transmit: the moment, about each ankle axis, of the robot's weight
+/// N = m g standing on a point of the sole rectangle (the CoP, eq. (1)'s z,
+/// cannot leave the sole). Horizontal ground forces (their moment arm is the
+/// ankle height) are left out. Without the limit, a commanded motion that
+/// needs more would tip the foot about its edge.
+pub fn limit_to_sole(robot: &Robot, tau: &Legs, q: &Legs, support: Side, g: f64) -> Legs {
+    let poses = poses_in_sole(robot, q, support);
+    let foot = robot.foot();
+    let weight = Vector3::new(0.0, 0.0, -robot.total_mass() * g);
+    let corners = [(-1.0, -1.0), (-1.0, 1.0), (1.0, -1.0), (1.0, 1.0)]
+        .map(|(a, b)| Vector3::new(a * foot.length / 2.0, b * foot.width / 2.0, 0.0));
+    let mut out = *tau;
+    let leg = support.of_mut(&mut out);
+    let mut t = leg.to_array();
+    for j in [4, 5] {
+        let frame = poses[link_index(support, j)];
+        let o = frame.translation.vector;
+        let axis = frame.rotation * robot.leg(support).joints[j].axis.into_inner();
+        let moments = corners.map(|p| axis.dot(&(p - o).cross(&weight)));
+        let lo = moments.iter().copied().fold(f64::INFINITY, f64::min);
+        let hi = moments.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        t[j] = t[j].clamp(lo, hi);
+    }
+    *leg = LegJoints::from_array(t);
+    out
+}
+
 impl Robot {
     /// The joint torques of a commanded motion in single support, see
     /// [`single_support_torques`].
     pub fn single_support_torques(&self, q: [&Legs; 3], dt: f64, support: Side, g: f64) -> Legs {
         single_support_torques(self, q, dt, support, g)
+    }
+
+    /// See [`limit_to_sole`].
+    pub fn limit_to_sole(&self, tau: &Legs, q: &Legs, support: Side, g: f64) -> Legs {
+        limit_to_sole(self, tau, q, support, g)
     }
 }
 
@@ -166,6 +199,35 @@ mod tests {
             );
             assert!(got.abs() > 0.1, "joint {j} carries a moment: {got}");
         }
+    }
+
+    #[test]
+    fn the_support_ankle_is_limited_to_the_sole() {
+        // 1 N·m (the weight 8 mm from the ankle) is kept; 100 N·m is cut to
+        // the weight standing on the toe (pitch) or on the edge (roll): N
+        // times the edge's distance from the axis. Standing on one sole in the
+        // double-support pose, the CoM is beyond the sole's inner edge.
+        let r = robot();
+        let q = r.standing_pose();
+        let g = 9.81;
+        let mut tau = Legs::default();
+        tau.left.ankle_pitch = 1.0;
+        tau.left.ankle_roll = 1.0;
+        assert_eq!(limit_to_sole(&r, &tau, &q, Side::Left, g), tau);
+        let n = r.total_mass() * g;
+        let foot = r.foot();
+        let stand = single_support_torques(&r, [&q, &q, &q], 0.005, Side::Left, g);
+        let kept = limit_to_sole(&r, &stand, &q, Side::Left, g);
+        assert!((kept.left.ankle_roll.abs() - n * foot.width / 2.0).abs() < 1e-6 * n);
+        let mut big = tau;
+        big.left.ankle_pitch = 100.0;
+        big.left.ankle_roll = -100.0;
+        big.right.hip_pitch = 100.0;
+        let cut = limit_to_sole(&r, &big, &q, Side::Left, g);
+        let toe = foot.sole_offset.x + foot.length / 2.0;
+        assert!((cut.left.ankle_pitch.abs() - n * toe).abs() < 1e-6 * n, "{cut:?}");
+        assert!((cut.left.ankle_roll.abs() - n * foot.width / 2.0).abs() < 1e-6 * n);
+        assert_eq!(cut.right.hip_pitch, 100.0);
     }
 
     #[test]

@@ -1,0 +1,128 @@
+//! The paper's gait, end to end: the shipped launch file in lockstep, the real
+//! processes on the real bus, graded from the report's `gait` section (the
+//! simulator's ground truth against the plans). Targets of the gait issue:
+//! 1. undisturbed, mean |z_y| ≤ 15 % of the lateral bound and on a bound in
+//!    ≤ 2 % of the cycles, mean |z_x| ≤ 15 % of the larger sagittal bound;
+//! 2. touch-down within 10 ms of the planned exchange in ≥ 95 % of the steps,
+//!    early contacts in ≤ 5 %, step-time std ≤ 5 ms, lateral-step std ≤ 3 mm;
+//! 3. the paper's 3 N·s lateral pushes recovered in 1 step, its 6 N·s
+//!    sagittal pushes in ≤ 4.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use capstep_balance::params::Params;
+use serde_json::Value;
+
+fn repo() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+/// `capstep launch` of the repository's launch file in lockstep on the
+/// scenario file `scenario`; the exit code and the report.
+fn launch(name: &str, scenario: &Path) -> (i32, Value) {
+    let dir = std::env::temp_dir().join(format!("capstep-gait-{name}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let report = dir.join("report.json");
+    let out = Command::new(env!("CARGO_BIN_EXE_capstep"))
+        .arg("launch")
+        .arg(repo().join("launch.toml"))
+        .arg("--lockstep")
+        .arg("--scenario")
+        .arg(scenario)
+        .arg("--report")
+        .arg(&report)
+        .arg("--instance")
+        .arg(format!("gait-{name}-{}", std::process::id()))
+        .output()
+        .expect("capstep launch runs");
+    let text = std::fs::read_to_string(&report).unwrap_or_else(|e| {
+        panic!(
+            "no report ({e}); stderr:\n{}",
+            String::from_utf8_lossy(&out.stderr)
+        )
+    });
+    let code = out.status.code().unwrap_or(-1);
+    (code, serde_json::from_str(&text).expect("report is JSON"))
+}
+
+fn f(v: &Value) -> f64 {
+    v.as_f64().unwrap_or(f64::NAN)
+}
+
+/// Targets 1 and 2 on one segment of the report's `gait`.
+fn assert_walks_its_plan(seg: &Value) {
+    let p = Params::default();
+    let lateral = p.zmp_y[1];
+    let sagittal = p.zmp_x[1].max(-p.zmp_x[0]);
+    let what = format!("{seg:#}");
+    assert!(seg["cycles"].as_u64() >= Some(400), "too few cycles: {what}");
+    let [zx, zy] = [f(&seg["zmp_abs_mean"][0]), f(&seg["zmp_abs_mean"][1])];
+    assert!(zy <= 0.15 * lateral, "mean |z_y| {zy}: {what}");
+    assert!(zx <= 0.15 * sagittal, "mean |z_x| {zx}: {what}");
+    assert!(f(&seg["zmp_at_bound"][1]) <= 0.02, "{what}");
+    let td = &seg["touchdown_error_ms"];
+    assert!(f(&td["p95"]) <= 10.0, "touch-down error: {what}");
+    let (early, n) = (seg["early_contacts"].as_f64(), seg["exchanges"].as_f64());
+    assert!(
+        early.zip(n).is_some_and(|(e, n)| n >= 10.0 && e <= 0.05 * n),
+        "{what}"
+    );
+    assert!(f(&seg["step_time"]["std"]) <= 0.005, "step time: {what}");
+    assert!(f(&seg["step_y_std"]) <= 0.003, "lateral step: {what}");
+}
+
+#[test]
+fn paper_fig5_walks_its_plan_and_recovers_the_papers_pushes() {
+    let (code, r) = launch("fig5", &repo().join("scenarios/paper-fig5.toml"));
+    assert_eq!(code, 0, "{r:#}");
+    assert_eq!(r["fell"], Value::Bool(false));
+    // Walking on the spot between the pushes, then forward.
+    let gait = r["gait"].as_array().expect("a gait section");
+    assert_eq!(gait.len(), 2, "{r:#}");
+    for seg in gait {
+        assert_walks_its_plan(seg);
+    }
+    // Three 3 N·s pushes from the side, each recovered in one step; three
+    // 6 N·s from behind, in at most four.
+    let pushes = r["pushes"].as_array().unwrap();
+    assert_eq!(pushes.len(), 6);
+    for (i, p) in pushes.iter().enumerate() {
+        let limit = if i < 3 { 1 } else { 4 };
+        let steps = p["steps_to_recover"].as_u64();
+        assert!(
+            steps.is_some_and(|n| n <= limit),
+            "push {i} at {}: {steps:?} steps (≤ {limit})",
+            p["at"]
+        );
+    }
+}
+
+#[test]
+fn a_short_walk_walks_its_plan_in_every_direction() {
+    let (code, r) = launch("walk", &repo().join("scenarios/walk-short.toml"));
+    assert_eq!(code, 0, "{r:#}");
+    assert_eq!(r["fell"], Value::Bool(false));
+    let gait = r["gait"].as_array().expect("a gait section");
+    assert_eq!(gait.len(), 5, "{r:#}");
+    for seg in gait {
+        assert_walks_its_plan(seg);
+    }
+    // Each command walked within 20 % (0.05 rad/s for a zero heading rate).
+    for seg in r["velocity"].as_array().unwrap() {
+        let (want, got) = (&seg["commanded"], &seg["achieved"]);
+        for a in 0..3 {
+            let (w, g) = (f(&want[a]), f(&got[a]));
+            let tol = if w == 0.0 {
+                if a == 2 {
+                    0.05
+                } else {
+                    0.03
+                }
+            } else {
+                0.2 * w.abs()
+            };
+            assert!((g - w).abs() <= tol, "axis {a}: {seg:#}");
+        }
+    }
+}
