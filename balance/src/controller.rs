@@ -5,11 +5,9 @@
 
 use capstep_model::lip;
 
-use crate::cadence::{scaled_velocity, Cadence};
 use crate::lateral::{self, Mirrored};
 use crate::nominal::{nominal, Nominal};
 use crate::params::{Law, ParamError, Params};
-use crate::trim::{StepOdometry, Trim};
 use crate::{sagittal, turn};
 
 /// What the balance controller sees in one cycle.
@@ -80,8 +78,8 @@ impl BalanceOutput {
     }
 }
 
-/// A nominal and the (λ, V, α) it was computed for.
-type CachedNominal = (f64, [f64; 3], f64, Nominal);
+/// A nominal and the (λ, V) it was computed for.
+type CachedNominal = (f64, [f64; 3], Nominal);
 
 /// The balance controller: parameters, the last valid plan, and the
 /// duration of the previous step (for the turning rate, see `turn.rs`).
@@ -93,17 +91,7 @@ pub struct Balance {
     last_end: Option<f64>,
     /// Duration of the previous step, s, once a support exchange was seen.
     prev_duration: Option<f64>,
-    /// Durations of the last steps (see `cadence.rs`).
-    cadence: Cadence,
-    /// Odometry trim of V (see `trim.rs`), and the CoM state of the last
-    /// valid input (the old foot's side of a support exchange).
-    trim: Trim,
-    last_c: Option<[f64; 4]>,
-    /// Elapsed time of the last input and its increment from the input
-    /// before (the cycle period), s.
-    last_elapsed: Option<f64>,
-    period: Option<f64>,
-    /// The nominals of the last two (λ, V, α): they depend on nothing else.
+    /// The nominals of the last two (λ, V): they depend on nothing else.
     nominal_cache: [Option<CachedNominal>; 2],
 }
 
@@ -116,26 +104,12 @@ impl Balance {
             last: None,
             last_end: None,
             prev_duration: None,
-            cadence: Cadence::default(),
-            trim: Trim::default(),
-            last_c: None,
-            last_elapsed: None,
-            period: None,
             nominal_cache: [None; 2],
         })
     }
 
     pub fn params(&self) -> &Params {
         &self.params
-    }
-
-    /// The same controller without the odometry trim (`trim_gain = 0`): its
-    /// memory is then only the last few steps, which a hot-swap successor
-    /// that shadows a few steps reproduces exactly.
-    pub fn without_trim(mut self) -> Self {
-        self.params.trim_gain = 0.0;
-        self.trim = Trim::default();
-        self
     }
 
     /// One control cycle. Never panics; every output is finite. Invalid input
@@ -145,54 +119,23 @@ impl Balance {
         if let Some(last) = &self.last {
             if last.lambda != input.lambda {
                 self.prev_duration = self.last_end;
-                // The step ended one period after its last input, less the
-                // time already elapsed in the new one.
-                if let (Some(e0), Some(dt), Some(e1)) =
-                    (self.last_elapsed, self.period, input.elapsed)
-                {
-                    let duration = e0 + dt - e1;
-                    self.cadence.record(duration);
-                    if let (Some(c_old), Law::Capstep) = (self.last_c, self.params.law) {
-                        let step = StepOdometry {
-                            d: Trim::displacement(c_old, input.c, dt),
-                            duration,
-                        };
-                        let gain = self.params.trim_gain;
-                        self.trim.record(step, last.v, gain);
-                    }
-                }
-            } else if let (Some(e0), Some(e1)) = (self.last_elapsed, input.elapsed) {
-                if e1 > e0 {
-                    self.period = Some(e1 - e0);
-                }
             }
         }
-        self.last_elapsed = input.elapsed;
         let cache = &mut self.nominal_cache;
         let mut nominal_of = |p: &Params, l: f64, v: [f64; 3]| {
-            for (cl, cv, ca, n) in cache.iter().flatten() {
-                if *cl == l && *cv == v && *ca == p.alpha {
+            for (cl, cv, n) in cache.iter().flatten() {
+                if *cl == l && *cv == v {
                     return *n;
                 }
             }
             let n = nominal(p, l, v);
             cache.swap(0, 1);
-            cache[0] = Some((l, v, p.alpha, n));
+            cache[0] = Some((l, v, n));
             n
         };
-        let t_mean = match self.params.law {
-            Law::Capstep => self.cadence.mean(self.params.cadence_steps as usize),
-            Law::Paper => None,
-        };
-        let history = History {
-            prev_duration: self.prev_duration,
-            t_mean,
-            trim: self.trim.value(bound_velocity(&self.params, input.v)),
-        };
-        match cycle_core(&self.params, &input, history, &mut nominal_of) {
+        match cycle_core(&self.params, &input, self.prev_duration, &mut nominal_of) {
             Some(out) => {
                 self.last = Some(out);
-                self.last_c = Some(input.c);
                 self.last_end = input.elapsed.map(|e| e + out.t_used);
                 out
             }
@@ -258,32 +201,15 @@ pub fn cycle_with(
     input: &BalanceInput,
     prev_duration: Option<f64>,
 ) -> Option<BalanceOutput> {
-    let history = History {
-        prev_duration,
-        t_mean: None,
-        trim: [0.0; 2],
-    };
-    cycle_core(p, input, history, &mut nominal)
-}
-
-/// What one cycle needs of the steps before it.
-#[derive(Debug, Clone, Copy)]
-struct History {
-    /// Duration of the previous step, s.
-    prev_duration: Option<f64>,
-    /// Mean duration of the last steps (cadence), s.
-    t_mean: Option<f64>,
-    /// Odometry trim added to (V_x, V_y) for the nominal, m/s.
-    trim: [f64; 2],
+    cycle_core(p, input, prev_duration, &mut nominal)
 }
 
 fn cycle_core(
     p: &Params,
     input: &BalanceInput,
-    history: History,
+    prev_duration: Option<f64>,
     nominal_of: &mut dyn FnMut(&Params, f64, [f64; 3]) -> Nominal,
 ) -> Option<BalanceOutput> {
-    let prev_duration = history.prev_duration;
     let finite = input.c.iter().chain(&input.v).all(|x| x.is_finite());
     let elapsed_ok = input.elapsed.is_none_or(|e| e.is_finite() && e >= 0.0);
     if !finite || !elapsed_ok || !(input.lambda == 1 || input.lambda == -1) {
@@ -291,18 +217,7 @@ fn cycle_core(
     }
     let l = f64::from(input.lambda);
     let v = bound_velocity(p, input.v);
-    // capstep: α for this V_y (`Params::alpha_at`); everything below uses it.
-    let p = &Params {
-        alpha: p.alpha_at(v[1]),
-        ..*p
-    };
-    // capstep: the nominal for V plus the odometry trim (zero without it).
-    let [tx, ty] = history.trim;
-    let v_nominal = bound_velocity(p, [v[0] + tx, v[1] + ty, v[2]]);
-    let mut n: Nominal = nominal_of(p, l, v_nominal);
-    if let Some(t_mean) = history.t_mean {
-        n = nominal_of(p, l, scaled_velocity(v_nominal, t_mean, n.t_step));
-    }
+    let n: Nominal = nominal_of(p, l, v);
     let s = n.s;
     let [cx, cxd, cy, cyd] = input.c;
 
@@ -319,10 +234,7 @@ fn cycle_core(
         Law::Capstep => sagittal::reach_time(p, cx, cxd, s, n.t_step),
         Law::Paper => None,
     };
-    let mut lat = lateral::plan(p, &m, t_reach.map_or(p.t_max, |t| t.min(p.t_max)));
-    if let (Law::Capstep, true, Some(e)) = (p.law, p.t_min_hold, input.elapsed) {
-        lat = lateral::hold(p, &m, lat, p.t_min - e - p.t_min_hold_lead);
-    }
+    let lat = lateral::plan(p, &m, t_reach.map_or(p.t_max, |t| t.min(p.t_max)));
     let zy = l * lat.z;
 
     // Step time used: T, a fallback, and the minimum step time.

@@ -113,30 +113,6 @@ pub fn capstep(p: &Params, m: &Mirrored, t_max: f64) -> LateralPlan {
     }
 }
 
-/// capstep's hold (`Params::t_min_hold`): when `lat` reaches s sooner
-/// than `t_hold` (s from now) by more than `Params::t_min_hold_margin`,
-/// the ZMP that makes the CoM reach s at
-/// `t_hold`, from (2): `y(t) − z = (y − z) cosh Ct + ẏ/C sinh Ct = s − z`, so
-/// `z = (y cosh Ct + ẏ/C sinh Ct − s) / (cosh Ct − 1)`, bounded by the inner
-/// edge. Only a pivot nearer the CoM than `lat.z` (one that slows the CoM's
-/// departure) that still reaches s moving away replaces `lat`.
-pub fn hold(p: &Params, m: &Mirrored, lat: LateralPlan, t_hold: f64) -> LateralPlan {
-    let early = lat.t.is_some_and(|t| t < t_hold - p.t_min_hold_margin);
-    if !(t_hold > 0.0 && early) {
-        return lat;
-    }
-    let ct = (p.c * t_hold).min(700.0);
-    let (sh, ch) = (ct.sinh(), ct.cosh());
-    let z = ((m.y * ch + m.yd / p.c * sh - m.s) / (ch - 1.0)).min(p.zmp_y[1]);
-    if !(z.is_finite() && z > lat.z) {
-        return lat;
-    }
-    match step_time(p, m, z) {
-        Some(t) => LateralPlan { z, t: Some(t) },
-        None => lat,
-    }
-}
-
 /// The lateral plan of the configured law; `t_max` is capstep's longest
 /// acceptable step time (see [`capstep`]).
 pub fn plan(p: &Params, m: &Mirrored, t_max: f64) -> LateralPlan {
@@ -164,8 +140,8 @@ mod tests {
     fn eq16_restores_the_nominal_exchange_speed() {
         let p = Params::default();
         let mut m = nominal_start(&p);
-        m.y = 0.06;
-        m.yd = -0.1; // energy differs from the nominal
+        m.y = 0.07;
+        m.yd = -0.08; // energy differs from the nominal
         let z = zmp_eq16(&p, &m).unwrap();
         let t = step_time(&p, &m, z).unwrap();
         let (y, yd) = lip::propagate(p.c, m.y - z, m.yd, t);

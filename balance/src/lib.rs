@@ -23,13 +23,8 @@
 //!   point of the next step) instead of (24), and a step before the capture
 //!   step would leave the leg's reach;
 //! - turning ([`turn`]): the paper has no formula; the feet open towards the
-//!   turn by V_θ times the last two steps' duration;
-//! - cadence ([`cadence`], opt-in): the stride for V is computed for the
-//!   duration of the steps the robot actually takes;
-//! - odometry trim ([`trim`], opt-in): the walked velocity, seen in the CoM's
-//!   jump between the feet at each support exchange, is integrated back to V.
+//!   turn by V_θ times the last two steps' duration.
 
-pub mod cadence;
 pub mod controller;
 pub mod eval;
 pub mod lateral;
@@ -40,7 +35,6 @@ pub mod params;
 pub mod pendulum_world;
 pub mod push;
 pub mod sagittal;
-pub mod trim;
 pub mod turn;
 
 pub use controller::{Balance, BalanceInput, BalanceOutput};

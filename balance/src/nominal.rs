@@ -87,10 +87,11 @@ pub fn nominal(p: &Params, lambda: f64, v: [f64; 3]) -> Nominal {
     let sy_dot = lambda * p.c * (sy * sy - p.alpha * p.alpha).max(0.0).sqrt();
     let ratio = vx / p.vx_max;
     let (tau, apex_v, t_step) = match p.law {
-        // (15) and the apex velocity σ V_x / V_x^max of (12), (13).
+        // (15) and the apex velocity σ V_x / V_x^max of (12), (13), σ of
+        // `Params::sigma`.
         Law::Paper => {
             let tau = half_time(p, xi);
-            (tau, p.sigma * ratio, 2.0 * tau)
+            (tau, p.sigma() * ratio, 2.0 * tau)
         }
         // capstep: the sagittal half step is half of the real step duration
         // τ_δ + τ_ξ (so that z_x = 0 is a limit cycle for any V_y), and the
@@ -98,7 +99,7 @@ pub fn nominal(p: &Params, lambda: f64, v: [f64; 3]) -> Nominal {
         Law::Capstep => {
             let (td, tx) = (half_time(p, p.delta), half_time(p, xi));
             let tau = 0.5 * (td + tx);
-            let mean = p.sigma * ratio * sinhc(p.c * td);
+            let mean = p.sigma() * ratio * sinhc(p.c * td);
             (tau, mean / sinhc(p.c * tau), td + tx)
         }
     };
@@ -135,17 +136,18 @@ mod tests {
         };
         let v = [0.15, 0.075, 0.0];
         let n = nominal(&p, 1.0, v);
-        let xi = 0.08 + 0.5 * 0.03;
+        let (a, d) = (p.alpha, p.delta);
+        let xi = d + 0.5 * (p.omega - d);
         assert!((n.xi - xi).abs() < 1e-15);
         assert!((n.s[2] - xi).abs() < 1e-15);
-        assert!((n.s[3] - p.c * (xi * xi - 0.0025f64).sqrt()).abs() < 1e-12);
-        let tau = ((xi / 0.05) + ((xi / 0.05).powi(2) - 1.0).sqrt()).ln() / p.c;
+        assert!((n.s[3] - p.c * (xi * xi - a * a).sqrt()).abs() < 1e-12);
+        let tau = ((xi / a) + ((xi / a).powi(2) - 1.0).sqrt()).ln() / p.c;
         assert!((n.tau - tau).abs() < 1e-12);
-        assert!((n.s[0] - p.sigma * 0.5 / p.c * (p.c * tau).sinh()).abs() < 1e-12);
-        assert!((n.s[1] - p.sigma * 0.5 * (p.c * tau).cosh()).abs() < 1e-12);
+        assert!((n.s[0] - p.sigma() * 0.5 / p.c * (p.c * tau).sinh()).abs() < 1e-12);
+        assert!((n.s[1] - p.sigma() * 0.5 * (p.c * tau).cosh()).abs() < 1e-12);
         // the other support leg exchanges at δ
         let n = nominal(&p, -1.0, v);
-        assert_eq!(n.s[2], -0.08);
+        assert_eq!(n.s[2], -d);
         assert!(n.s[3] < 0.0);
     }
 

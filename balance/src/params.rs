@@ -1,8 +1,9 @@
 //! Balance parameters: the configuration of paper §VI–VII plus the robot's
 //! abilities as bounds. Config names are the paper's symbols.
 //!
-//! Defaults suit the 13.5 kg humanoid with its CoM/hip height 0.55 m and a
-//! 0.20 m × 0.10 m foot.
+//! Defaults are the shipped robot's profile (`[process.balance.params]` of
+//! `launch.toml`): the builtin 13.5 kg humanoid (`capstep_model`), its
+//! standing CoM 0.555 m above the soles, a 0.20 m × 0.10 m foot.
 
 use serde::{Deserialize, Serialize};
 
@@ -24,30 +25,22 @@ pub enum Law {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Params {
-    /// Pendulum constant C = sqrt(g / h_CoM), 1/s, eq. (1). Default
-    /// sqrt(9.81 / 0.55) = 4.2233.
+    /// Pendulum constant C = sqrt(g / h_CoM), 1/s, eq. (1). Default 4.2032 =
+    /// sqrt(9.81 / h), h = 0.555 m the builtin robot's standing CoM height
+    /// above the sole (`Robot::builtin().standing_com_over_left_sole().z`).
     #[serde(rename = "C")]
     pub c: f64,
     /// Lateral CoM distance from the support foot at the step apex α, m
-    /// (Fig. 4). Default 0.05.
+    /// (Fig. 4). Default 0.075.
     pub alpha: f64,
-    /// capstep: α while walking sideways, m. α falls linearly from `alpha` at
-    /// V_y = 0 to this at |V_y| ≥ `vy_sideways` (cf. ξ of eq. (14)). None
-    /// (default): α at every V_y. See [`Params::alpha_at`].
-    pub alpha_sideways: Option<f64>,
-    /// capstep: |V_y| from which α is `alpha_sideways`, m/s. Default 0.05.
-    pub vy_sideways: f64,
-    /// Lateral support-exchange location δ at V_y = 0, m. Default 0.08: feet
-    /// 0.16 m apart, nominal step time 2τ = 0.496 s.
+    /// Lateral support-exchange location δ at V_y = 0, m. Default 0.09: feet
+    /// 0.18 m apart, nominal step time 2τ = 2 acosh(δ/α) / C = 0.296 s,
+    /// eq. (15).
     pub delta: f64,
     /// Lateral support-exchange location ω at |V_y| = V_y^max, m, eq. (14).
     /// Default 0.11. Used by the paper law; capstep solves ξ for the commanded
     /// V_y instead (see `nominal.rs`).
     pub omega: f64,
-    /// Sagittal CoM velocity σ at the apex for V_x = V_x^max, m/s, eqs. (12),
-    /// (13). Default 0.2515 = V_x^max · Cτ / sinh(Cτ) with τ of (15) at ξ = δ:
-    /// then the mean walking speed (stride 2 s_x per 2τ) equals V_x.
-    pub sigma: f64,
     /// Largest sagittal walking velocity V_x^max, m/s. Default 0.3.
     pub vx_max: f64,
     /// Largest lateral walking velocity V_y^max, m/s. Default 0.15.
@@ -71,7 +64,7 @@ pub struct Params {
     /// Largest heading change of one footstep |f_θ|, rad. Default 0.5.
     pub theta_max: f64,
     /// Minimum step time, s: the swing leg's ability. After an observed support
-    /// exchange, T is at least this minus the time since. Default 0.15.
+    /// exchange, T is at least this minus the time since. Default 0.25.
     pub t_min: f64,
     /// Lateral-ZMP inhibition window around the support exchange, m: for
     /// |c_y − s_y| below it the singular eq. (16) is not used (paper §VII-A).
@@ -81,46 +74,23 @@ pub struct Params {
     /// point (on the support-foot side), m, so that the CoM turns back and
     /// reaches s_y. Default 0.005.
     pub cp_margin: f64,
-    /// capstep: longest step time the lateral ZMP may plan for, s. Default
-    /// 1.0 (two nominal steps).
+    /// capstep: longest step time the lateral ZMP may plan for, s: its
+    /// planning horizon. Default 1.0.
     pub t_max: f64,
-    /// capstep: the lateral ZMP keeps the CoM from reaching s_y sooner than
-    /// `t_min` less `t_min_hold_lead` after the exchange, so that a step held
-    /// by `t_min` does not overshoot s_y (see [`crate::lateral::hold`]).
-    /// Default false. Lateral pushes then recover sooner and sagittal ones
-    /// later (BENCHMARKS.md).
-    pub t_min_hold: bool,
-    /// capstep: the lead of `t_min_hold`, s. Default 0.
-    pub t_min_hold_lead: f64,
-    /// capstep: `t_min_hold` acts only on a plan that reaches s_y more than
-    /// this before the hold time, s: a step after a lateral disturbance, and
-    /// not most undisturbed steps, which end a little before `t_min` on
-    /// early contact. Default 0.
-    pub t_min_hold_margin: f64,
-    /// capstep: walk V at the robot's own cadence. The nominal stride for V
-    /// assumes the nominal step duration; when the steps actually taken are
-    /// shorter (a stiff robot steps early), the nominal is computed for
-    /// V · T̄ / T_step, T̄ the mean duration of the last `cadence_steps`
-    /// steps, so the mean speed stays V. 0 (default): off.
-    pub cadence_steps: u32,
-    /// capstep: gain of the odometry trim of V per gait cycle (two steps),
-    /// 1: the walked velocity, measured from the CoM's jump between the feet
-    /// at each support exchange, is driven to V (`trim.rs`). 0 (default): off.
-    pub trim_gain: f64,
     /// The control law. Default capstep.
     pub law: Law,
 }
 
 impl Default for Params {
+    /// The shipped robot's profile, the values of `launch.toml`.
     fn default() -> Self {
         Self {
-            c: (9.81f64 / 0.55).sqrt(),
-            alpha: 0.05,
-            alpha_sideways: None,
-            vy_sideways: 0.05,
-            delta: 0.08,
+            // sqrt(9.81 / h), h = 0.5553 m: the builtin robot's standing CoM
+            // height above the sole (checked by a test below).
+            c: 4.2032,
+            alpha: 0.075,
+            delta: 0.09,
             omega: 0.11,
-            sigma: 0.251_473_558_983_932_9,
             vx_max: 0.3,
             vy_max: 0.15,
             vtheta_max: 0.5,
@@ -129,19 +99,32 @@ impl Default for Params {
             step_x: [-0.15, 0.15],
             step_y: [0.06, 0.30],
             theta_max: 0.5,
-            t_min: 0.15,
+            t_min: 0.25,
             zmp_y_inhibit: 0.01,
             cp_margin: 0.005,
             t_max: 1.0,
-            t_min_hold: false,
-            t_min_hold_lead: 0.0,
-            t_min_hold_margin: 0.0,
-            cadence_steps: 0,
-            trim_gain: 0.0,
             law: Law::Capstep,
         }
     }
 }
+
+/// Keys that balance parameters once had: compensations retired once the
+/// motion layer's torque feed-forward made them unnecessary (`alpha_sideways`,
+/// `vy_sideways`, `t_min_hold`, `t_min_hold_lead`, `t_min_hold_margin`,
+/// `cadence_steps`, `trim_gain`), and σ, now derived ([`Params::sigma`]). A
+/// launch file or `balance-eval` line naming one is rejected like any unknown
+/// key; only the params recorded in older logs, which list them, are read
+/// without them ([`Params::from_recorded_json`]).
+pub const RETIRED_KEYS: &[&str] = &[
+    "sigma",
+    "alpha_sideways",
+    "vy_sideways",
+    "t_min_hold",
+    "t_min_hold_lead",
+    "t_min_hold_margin",
+    "cadence_steps",
+    "trim_gain",
+];
 
 /// A parameter that is out of its domain, by config name.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -162,8 +145,6 @@ impl Params {
             ("vy_max", self.vy_max),
             ("vtheta_max", self.vtheta_max),
             ("t_max", self.t_max),
-            ("vy_sideways", self.vy_sideways),
-            ("alpha_sideways", self.alpha_sideways.unwrap_or(self.alpha)),
         ];
         for (key, v) in pos {
             if !(v.is_finite() && v > 0.0) {
@@ -171,13 +152,10 @@ impl Params {
             }
         }
         let nonneg = [
-            ("sigma", self.sigma),
             ("theta_max", self.theta_max),
             ("t_min", self.t_min),
             ("zmp_y_inhibit", self.zmp_y_inhibit),
             ("cp_margin", self.cp_margin),
-            ("t_min_hold_lead", self.t_min_hold_lead),
-            ("t_min_hold_margin", self.t_min_hold_margin),
         ];
         for (key, v) in nonneg {
             if !(v.is_finite() && v >= 0.0) {
@@ -186,9 +164,6 @@ impl Params {
         }
         if !(self.delta.is_finite() && self.delta > self.alpha) {
             return err("delta", "must be finite and > alpha");
-        }
-        if self.alpha_sideways.is_some_and(|a| a >= self.delta) {
-            return err("alpha_sideways", "must be < delta");
         }
         if !(self.omega.is_finite() && self.omega >= self.delta) {
             return err("omega", "must be finite and >= delta");
@@ -204,12 +179,6 @@ impl Params {
                 return err(key, "must be [min, max], finite, min <= max");
             }
         }
-        if !(self.trim_gain.is_finite() && (0.0..=1.0).contains(&self.trim_gain)) {
-            return err("trim_gain", "must be finite, in [0, 1]");
-        }
-        if self.cadence_steps as usize > crate::cadence::MAX_STEPS {
-            return err("cadence_steps", "must be at most 8");
-        }
         if !(self.zmp_y[0] <= 0.0 && self.zmp_y[1] >= 0.0) {
             return err("zmp_y", "must contain 0 (the foot centre)");
         }
@@ -219,19 +188,26 @@ impl Params {
         Ok(())
     }
 
-    /// α for the lateral command `vy` (capstep): `alpha` on the spot, linear
-    /// in |V_y| down to `alpha_sideways` at `vy_sideways`. On the spot the
-    /// apex is placed for the robot's real cadence (δ/α sets the nominal step
-    /// time, eq. (15)); walking sideways the smaller α keeps the stride of
-    /// `nominal::xi_tracking`. The paper law uses `alpha` throughout.
-    pub fn alpha_at(&self, vy: f64) -> f64 {
-        match (self.law, self.alpha_sideways) {
-            (Law::Capstep, Some(a1)) => {
-                let r = (vy.abs() / self.vy_sideways).min(1.0);
-                self.alpha + r * (a1 - self.alpha)
-            }
-            _ => self.alpha,
+    /// Parameters recorded in a log (JSON object): [`RETIRED_KEYS`] are
+    /// dropped, so that logs written before their removal still replay (with
+    /// the retired behaviour off, σ derived); any other unknown key is an
+    /// error.
+    pub fn from_recorded_json(json: &str) -> serde_json::Result<Params> {
+        let mut v: serde_json::Value = serde_json::from_str(json)?;
+        if let Some(m) = v.as_object_mut() {
+            m.retain(|k, _| !RETIRED_KEYS.contains(&k.as_str()));
         }
+        serde_json::from_value(v)
+    }
+
+    /// Sagittal CoM velocity σ at the apex for V_x = V_x^max, m/s, eqs. (12),
+    /// (13): σ = V_x^max · Cτ / sinh(Cτ) with τ = acosh(δ/α) / C, eq. (15) at
+    /// ξ = δ. Then the mean walking speed of the V_y = 0 gait, stride 2 s_x
+    /// (eq. (12)) per step time 2τ, equals V_x. Cτ = acosh(δ/α) does not
+    /// depend on C. Derived, not configured.
+    pub fn sigma(&self) -> f64 {
+        let ct = (self.delta / self.alpha).acosh();
+        self.vx_max * ct / ct.sinh()
     }
 }
 
@@ -243,11 +219,26 @@ mod tests {
     fn defaults_are_valid_and_consistent() {
         let p = Params::default();
         p.validate().unwrap();
-        assert!((p.c - 4.2233).abs() < 1e-4);
         // σ makes the mean speed 2 s_x / 2τ equal V_x^max, eqs. (12), (15).
         let ct = (p.delta / p.alpha).acosh();
-        let sx = p.sigma / p.c * ct.sinh();
+        let sx = p.sigma() / p.c * ct.sinh();
         assert!((sx / (ct / p.c) - p.vx_max).abs() < 1e-12);
+        // The value stored before σ was derived, for α = 0.05, δ = 0.08.
+        let old = Params {
+            alpha: 0.05,
+            delta: 0.08,
+            ..p
+        };
+        assert_eq!(old.sigma(), 0.251_473_558_983_932_9);
+    }
+
+    #[test]
+    fn default_c_is_the_builtin_robots_pendulum_constant() {
+        let h = capstep_model::robot::Robot::builtin()
+            .standing_com_over_left_sole()
+            .z;
+        let c = (9.81 / h).sqrt();
+        assert!((Params::default().c - c).abs() < 1e-3, "C {c}, h {h}");
     }
 
     #[test]
@@ -255,10 +246,31 @@ mod tests {
         let e = serde_json::from_str::<Params>(r#"{"alhpa": 0.05}"#).unwrap_err();
         assert!(e.to_string().contains("alhpa"), "{e}");
         let p: Params = serde_json::from_str(r#"{"C": 3.5, "law": "paper"}"#).unwrap();
-        assert_eq!((p.c, p.law, p.alpha), (3.5, Law::Paper, 0.05));
+        assert_eq!((p.c, p.law, p.alpha), (3.5, Law::Paper, 0.075));
         let p: Params = serde_json::from_str(r#"{"delta": 0.04}"#).unwrap();
         assert_eq!(p.validate().unwrap_err().key, "delta");
         let p: Params = serde_json::from_str(r#"{"zmp_y": [0.02, -0.02]}"#).unwrap();
         assert_eq!(p.validate().unwrap_err().key, "zmp_y");
+    }
+
+    #[test]
+    fn retired_keys_are_unknown_keys() {
+        for key in RETIRED_KEYS {
+            let e = serde_json::from_str::<Params>(&format!(r#"{{"{key}": 1}}"#)).unwrap_err();
+            assert!(e.to_string().contains("unknown field"), "{key}: {e}");
+        }
+        let keys = serde_json::to_value(Params::default()).unwrap();
+        assert_eq!(keys.as_object().unwrap().len(), 17);
+    }
+
+    #[test]
+    fn recorded_params_of_older_logs_are_read_without_the_retired_keys() {
+        let old = r#"{"C": 4.4, "sigma": 0.25, "trim_gain": 0.5, "cadence_steps": 2,
+            "t_min_hold": true, "alpha_sideways": 0.05, "vy_sideways": 0.05,
+            "t_min_hold_lead": 0.0, "t_min_hold_margin": 0.05, "alpha": 0.065}"#;
+        let p = Params::from_recorded_json(old).unwrap();
+        assert_eq!((p.c, p.alpha, p.delta), (4.4, 0.065, 0.09));
+        assert!(Params::from_recorded_json(r#"{"alhpa": 1}"#).is_err());
+        assert!(Params::from_recorded_json("3").is_err());
     }
 }

@@ -94,9 +94,9 @@ impl SupportTracker {
         }
         let f = force[swing.index()];
         let loaded = p.contact_force > 0.0 && f.is_finite() && f >= p.contact_force;
-        let landed = if std::env::var("EST_OLD").is_ok() {
-            dh <= p.touch_height || loaded
-        } else if p.contact_force > 0.0 {
+        // With force sensing the load decides, as it does for the motion
+        // layer; the height rule alone flipped λ 2-4 cycles before the load.
+        let landed = if p.contact_force > 0.0 {
             loaded
         } else {
             dh <= p.touch_height

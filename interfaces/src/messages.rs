@@ -284,9 +284,6 @@ pub struct MotionState {
     pub q: Legs,
     /// True while running the inner (open) loop.
     pub open_loop: bool,
-    /// Learnt steady offset of the measured from the motion CoM position
-    /// (x, and y mirrored by λ), m, left out of the blend (25).
-    pub bias: [f64; 2],
     /// Generation of the process that published this.
     pub generation: u64,
 }

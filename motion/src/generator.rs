@@ -84,20 +84,12 @@ pub struct MotionCore {
     support_pose: [f64; 3],
     q_last: Option<Legs>,
     generation: u64,
-    /// Slow mean of the measured minus the motion CoM position (x, and y
-    /// mirrored by λ), m: the servo sag and foot tilt the blend leaves out.
-    bias: [f64; 2],
 }
 
 impl MotionCore {
     /// Starts standing on the left foot in the robot's standing pose, with the
-    /// CoM reference point at rest where that pose puts it. The in-process
-    /// law runs without the odometry trim ([`Balance::without_trim`]): the
-    /// trim learns over a whole command segment, longer than a successor
-    /// shadows, and a successor with another trim would not take over
-    /// exactly.
+    /// CoM reference point at rest where that pose puts it.
     pub fn new(params: MotionParams, balance: Balance, dt: f64, robot: Robot) -> Self {
-        let balance = balance.without_trim();
         let legs = LegTargets::new(robot, params);
         let (c, swing_pose) = legs.standing_state(Side::Left);
         Self {
@@ -116,7 +108,6 @@ impl MotionCore {
             support_pose: [0.0; 3],
             q_last: None,
             generation: 0,
-            bias: [0.0; 2],
         }
     }
 
@@ -157,7 +148,6 @@ impl MotionCore {
         self.steps = s.steps;
         self.support_pose = s.support_pose;
         self.q_last = Some(s.q);
-        self.bias = s.bias;
     }
 
     /// The generation of the process running this core (0 for the first,
@@ -238,21 +228,8 @@ impl MotionCore {
             );
             self.t_since += dt;
             self.t_rem = (self.t_rem - dt).max(0.0);
-            // Blend in the measured state, eq. (25), less its steady offset.
-            if let Some(mut m) = measured {
-                let l = f64::from(self.lambda);
-                // Sagittal offset on c_x; lateral on c_y, mirrored by λ.
-                let axes = [(0, 1.0), (2, l)];
-                for ((b, tau), (i, sign)) in
-                    self.bias.iter_mut().zip(self.params.bias_times()).zip(axes)
-                {
-                    if tau > 0.0 {
-                        let beta = (dt / tau).min(1.0);
-                        let bound = self.params.bias_bound();
-                        *b += beta * (sign * (m[i] - self.c[i]) - *b).clamp(-bound, bound);
-                        m[i] -= sign * *b;
-                    }
-                }
+            // Blend in the measured state, eq. (25).
+            if let Some(m) = measured {
                 let xi = blend_per_cycle(self.params.xi, dt);
                 for (c, m) in self.c.iter_mut().zip(m) {
                     *c = (1.0 - xi) * *c + xi * m;
@@ -344,7 +321,6 @@ impl MotionCore {
             support_pose: self.support_pose,
             q: self.q_last.unwrap_or_default(),
             open_loop: self.params.open_loop,
-            bias: self.bias,
             generation: self.generation,
         }
     }

@@ -41,17 +41,6 @@ pub struct MotionParams {
     /// Step time assumed until the balance layer's first plan for a new
     /// support leg arrives, s.
     pub fallback_step_time: f64,
-    /// Time constant of the steady offset between the measured and the
-    /// motion CoM position that the blend (25) leaves out, s (servo sag,
-    /// foot tilt); 0: blend the measurement as it is.
-    pub bias_time: f64,
-    /// The same for the lateral offset, s; None (default): `bias_time`.
-    pub bias_time_y: Option<f64>,
-    /// Largest step of the offset estimate's innovation, m: a measured
-    /// offset further than this from the estimate counts as this far (a
-    /// Huber update), so that a push's transient offset hardly moves the
-    /// steady one. 0 (default): no limit.
-    pub bias_clamp: f64,
 }
 
 impl Default for MotionParams {
@@ -68,26 +57,27 @@ impl Default for MotionParams {
             trunk_pitch: 0.0,
             fallback_step_time: 0.5,
             goal_from_measured: true,
-            bias_time: 0.0,
-            bias_time_y: None,
-            bias_clamp: 0.0,
         }
     }
 }
 
-impl MotionParams {
-    /// Time constants of the sagittal and the lateral offset, s.
-    pub fn bias_times(&self) -> [f64; 2] {
-        [self.bias_time, self.bias_time_y.unwrap_or(self.bias_time)]
-    }
+/// Keys that motion parameters once had: the learnt measured-minus-motion
+/// CoM offset (`bias_time`, `bias_time_y`, `bias_clamp`), retired once the
+/// torque feed-forward put the CoM where it is commanded. Only the params
+/// recorded in older logs are read without them
+/// ([`MotionParams::from_recorded_json`]); a launch file naming one is
+/// rejected like any unknown key.
+pub const RETIRED_KEYS: &[&str] = &["bias_time", "bias_time_y", "bias_clamp"];
 
-    /// The bound of the offset innovation, m (infinite when `bias_clamp` is 0).
-    pub fn bias_bound(&self) -> f64 {
-        if self.bias_clamp > 0.0 {
-            self.bias_clamp
-        } else {
-            f64::INFINITY
+impl MotionParams {
+    /// Parameters recorded in a log (JSON object), [`RETIRED_KEYS`] dropped;
+    /// any other unknown key is an error.
+    pub fn from_recorded_json(json: &str) -> serde_json::Result<MotionParams> {
+        let mut v: serde_json::Value = serde_json::from_str(json)?;
+        if let Some(m) = v.as_object_mut() {
+            m.retain(|k, _| !RETIRED_KEYS.contains(&k.as_str()));
         }
+        serde_json::from_value(v)
     }
 
     /// Every value finite and in range; the message names the key.
@@ -106,9 +96,6 @@ impl MotionParams {
             ("step_height", self.step_height),
             ("touchdown_speed", self.touchdown_speed),
             ("min_contact_phase", self.min_contact_phase),
-            ("bias_time", self.bias_time),
-            ("bias_time_y", self.bias_time_y.unwrap_or(0.0)),
-            ("bias_clamp", self.bias_clamp),
         ];
         for (key, v) in non_negative {
             if !(v.is_finite() && v >= 0.0) {

@@ -95,7 +95,6 @@ impl SwingFoot {
         self.yaw = hermite_step(self.yaw, goal[2], t_rem, dt);
         // Up until the descent, which takes the last `half` (or, in a short
         // step, starts at its middle).
-        let half = if std::env::var("SWING_OLD").is_ok() { 0.5 * (t_since + t_rem) } else { half };
         let descent = half.min(0.5 * (t_since + t_rem));
         let to_apex = (half - t_since).min(t_rem - descent);
         let to_descent = t_rem - descent;

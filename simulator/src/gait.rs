@@ -72,9 +72,12 @@ pub struct GaitSegment {
     pub touchdown_error_ms: Option<Percentiles>,
     /// Exchanges more than one cycle before the plan.
     pub early_contacts: usize,
-    /// Ground-truth step time (touch-down to touch-down), s.
+    /// Ground-truth step time (touch-down to touch-down), s: the mean, and
+    /// the standard deviation about each foot's own mean (the limit cycle of
+    /// a sideways or turning walk has two steps, an inner and an outer one).
     pub step_time: Option<Spread>,
-    /// Standard deviation of the lateral step |F_y| taken (ground truth), m.
+    /// Standard deviation of the lateral step |F_y| taken (ground truth)
+    /// about each foot's own mean, m.
     pub step_y_std: Option<f64>,
 }
 
@@ -142,7 +145,11 @@ impl GaitEvaluator {
                     t,
                     planned: t + left,
                     early: left > self.period + 1e-9,
-                    foot: if m.lambda == LAMBDA_LEFT_SUPPORT { 0 } else { 1 },
+                    foot: if m.lambda == LAMBDA_LEFT_SUPPORT {
+                        0
+                    } else {
+                        1
+                    },
                 });
             }
         }
@@ -205,8 +212,11 @@ impl GaitEvaluator {
             .map(|td| td * 1e3)
             .collect();
         let steps: Vec<&Footstep> = eval.footsteps.iter().filter(|s| counts(s.t)).collect();
-        let times: Vec<f64> = steps.iter().filter_map(|s| s.step_time).collect();
-        let widths: Vec<f64> = steps.iter().map(|s| s.step[1].abs()).collect();
+        let times: Vec<(usize, f64)> = steps
+            .iter()
+            .filter_map(|s| s.step_time.map(|t| (s.foot, t)))
+            .collect();
+        let widths: Vec<(usize, f64)> = steps.iter().map(|s| (s.foot, s.step[1].abs())).collect();
         GaitSegment {
             from,
             to,
@@ -245,15 +255,24 @@ fn nearest_rank(x: &[f64], p: f64) -> f64 {
     v[r - 1]
 }
 
-fn spread(x: &[f64]) -> Option<Spread> {
+/// The mean of the values of `x` (foot, value), and their standard
+/// deviation about the mean of their own foot.
+fn spread(x: &[(usize, f64)]) -> Option<Spread> {
     if x.is_empty() {
         return None;
     }
-    let n = x.len() as f64;
-    let mean = x.iter().sum::<f64>() / n;
-    let var = x.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / n;
+    let mean_of = |foot: Option<usize>| {
+        let v: Vec<f64> = x
+            .iter()
+            .filter(|(f, _)| foot.is_none_or(|foot| *f == foot))
+            .map(|(_, v)| *v)
+            .collect();
+        v.iter().sum::<f64>() / v.len() as f64
+    };
+    let feet = [mean_of(Some(0)), mean_of(Some(1))];
+    let var = x.iter().map(|(f, v)| (v - feet[*f]).powi(2)).sum::<f64>() / x.len() as f64;
     Some(Spread {
-        mean,
+        mean: mean_of(None),
         std: var.sqrt(),
     })
 }
@@ -321,10 +340,19 @@ mod tests {
                 next += 0.3;
                 n += 1;
             }
-            let z = if k % 10 == 0 { [0.07, 0.0] } else { [0.01, -0.005] };
+            let z = if k % 10 == 0 {
+                [0.07, 0.0]
+            } else {
+                [0.01, -0.005]
+            };
             let at = [k % 10 == 0, false];
             let p = plan(z, at, plan_lambda, plan_t.max(0.0));
-            g.observe(t, [0.0; 3], Some(&p), Some(&motion(t, lambda, next - t - dt)));
+            g.observe(
+                t,
+                [0.0; 3],
+                Some(&p),
+                Some(&motion(t, lambda, next - t - dt)),
+            );
         }
         let eval = Evaluation {
             steps: footsteps.len(),
@@ -361,9 +389,24 @@ mod tests {
         assert!((td.p50 - 4.0).abs() < 1e-6, "{td:?}");
         // A quarter of the steps land 24 ms late.
         assert!((td.p95 - 24.0).abs() < 1e-6, "{td:?}");
-        // Step times 0.3 and 0.32 in 3:1: std = 0.02 · √(3/16).
+        // Every 4th step is the same foot's: that foot's times are 0.3 and
+        // 0.32 in 1:1 (±0.01 about its mean), the other's all 0.3, so the
+        // std about each foot's mean is 0.01 · √(1/2).
         let st = seg.step_time.unwrap();
-        assert!((st.std - 0.02 * (3.0f64 / 16.0).sqrt()).abs() < 1e-3, "{st:?}");
+        assert!((st.std - 0.01 * 0.5f64.sqrt()).abs() < 1e-3, "{st:?}");
+    }
+
+    #[test]
+    fn a_two_step_limit_cycle_has_no_spread() {
+        // Walking sideways: the left foot steps 0.22 m out, the right 0.14 m
+        // in, every cycle alike.
+        let x: Vec<(usize, f64)> = (0..20).map(|i| (i % 2, [0.22, 0.14][i % 2])).collect();
+        let s = spread(&x).unwrap();
+        assert!((s.mean - 0.18).abs() < 1e-12 && s.std < 1e-12, "{s:?}");
+        let y: Vec<(usize, f64)> = (0..20)
+            .map(|i| (i % 2, 0.18 + 0.001 * (i % 4) as f64))
+            .collect();
+        assert!((spread(&y).unwrap().std - 0.001).abs() < 1e-12);
     }
 
     #[test]

@@ -434,7 +434,6 @@ fn one_leg_pose(lift: f64) -> capstep_interfaces::Legs {
     use nalgebra::{Isometry3, Translation3, Vector3};
     let r = Robot::builtin();
     let standing = r.fk(&r.standing_pose());
-    let h = standing.com_reference_in_sole(Side::Left).z;
     let right = standing.other_sole_in_sole(Side::Left);
     let mut shift = Vector3::zeros();
     let mut q = r.standing_pose();
@@ -451,7 +450,6 @@ fn one_leg_pose(lift: f64) -> capstep_interfaces::Legs {
         shift.x -= com.x;
         shift.y -= com.y;
     }
-    let _ = h;
     q
 }
 
@@ -499,15 +497,19 @@ fn a_loaded_sole_neither_sinks_nor_slides_nor_turns() {
         let slide = horizontal_distance(p, p0);
         let turn = capstep_model::angle::yaw(&o.truth.foot_quat[0])
             - capstep_model::angle::yaw(&o0.truth.foot_quat[0]);
-        worst = (worst.0.max(slide), worst.1.max(turn.abs()), worst.2.max(-p[2]));
-        if o.sensors.header.k % 100 == 0 {
-            eprintln!("t {:.2} slide {:.5} mm dx {:.5} dy {:.5} turn {:.5} sink {:.4} mm", o.sensors.header.t, slide * 1e3, (p[0]-p0[0])*1e3, (p[1]-p0[1])*1e3, turn*1e3, -p[2]*1e3);
-        }
+        worst = (
+            worst.0.max(slide),
+            worst.1.max(turn.abs()),
+            worst.2.max(-p[2]),
+        );
         assert!(!o.truth.fallen);
     }
     let w = sim.mass() * 9.81;
     let load = sim.observe().sensors.foot_force[0];
-    assert!((load - w).abs() < 0.02 * w, "left sole carries {load} N of {w} N");
+    assert!(
+        (load - w).abs() < 0.02 * w,
+        "left sole carries {load} N of {w} N"
+    );
     // 5 s under the whole weight: below 0.1 mm of sliding, 1 mrad of turn and
     // 0.1 mm of sinking.
     assert!(worst.0 < 1e-4, "slid {} m", worst.0);

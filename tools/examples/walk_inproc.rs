@@ -6,7 +6,7 @@
 //! `cargo run --release --example walk_inproc -- [open|closed] [VX VY VTHETA] [SECONDS]`
 //!
 //! Knobs (environment): simulator `KP`, `KD`, `MU` (friction), `ITER`
-//! (solver iterations); balance `C`, `CAD` (cadence steps), `TRIM` (trim gain), `ALPHA`, `DELTA`, `TMIN`, `ZY` (lateral
+//! (solver iterations); balance `C`, `ALPHA`, `DELTA`, `TMIN`, `ZY` (lateral
 //! ZMP bound), `ZXB`/`ZXF` (sagittal ZMP bounds); motion `XI`, `SH` (step
 //! height), `H` (CoM height), `CF` (early-contact force), `GOAL_FROM_MOTION`
 //! (place the swing foot from the motion pendulum); `FWD` (forward the
@@ -47,13 +47,6 @@ fn main() {
         alpha: envf("ALPHA", d0.alpha),
         delta: envf("DELTA", d0.delta),
         t_min: envf("TMIN", d0.t_min),
-        cadence_steps: envf("CAD", 0.0) as u32,
-        trim_gain: envf("TRIM", 0.0),
-        sigma: {
-            // σ of eqs. (12), (13): mean speed 2 s_x / 2τ = V_x^max.
-            let x = (envf("DELTA", d0.delta) / envf("ALPHA", d0.alpha)).acosh();
-            envf("SIGMA", d0.vx_max * x / x.sinh())
-        },
         zmp_y: [-envf("ZY", 0.035), envf("ZY", 0.035)],
         zmp_x: [-envf("ZXB", 0.05), envf("ZXF", 0.07)],
         ..d0
@@ -69,7 +62,6 @@ fn main() {
         step_height: envf("SH", 0.035),
         com_height: envf("H", 0.585),
         contact_force: envf("CF", 40.0),
-        bias_time: envf("BIAS", 0.0),
         ..MotionParams::default()
     };
     let env = |k: &str, d: f64| {

@@ -70,13 +70,14 @@ mod tests {
     fn bad_lines_are_reported_by_number_and_the_rest_go_on() {
         let input = concat!(
             // The nominal exchange state of V = 0, eqs. (10), (11): T = 2τ.
-            r#"{"lambda": 1, "com": [0, 0, 0.08, -0.26374574533405876]}"#,
+            r#"{"lambda": 1, "com": [0, 0, 0.09, -0.20910655978232723]}"#,
             "\n",
-            r#"{"lambda": 1, "com": [0, 0, 0.08], "v": [0, 0, 0]}"#,
+            r#"{"lambda": 1, "com": [0, 0, 0.09], "v": [0, 0, 0]}"#,
             "\n\n",
-            r#"{"params": {"sigmaa": 1}, "lambda": -1, "com": [0, 0, -0.08, 0.26]}"#,
+            // σ is derived (`Params::sigma`), not a key.
+            r#"{"params": {"sigma": 1}, "lambda": -1, "com": [0, 0, -0.09, 0.21]}"#,
             "\n",
-            r#"{"lambda": -1, "com": [0, 0, -0.08, 0.26374574533405876]}"#,
+            r#"{"lambda": -1, "com": [0, 0, -0.09, 0.20910655978232723]}"#,
             "\n",
         );
         let (mut out, mut err) = (Vec::new(), Vec::new());
@@ -87,13 +88,13 @@ mod tests {
         assert_eq!(out.lines().count(), 2, "{out}");
         assert!(err.contains("line 2") && err.contains("`com`"), "{err}");
         assert!(
-            err.contains("line 4") && err.contains("params.sigmaa"),
+            err.contains("line 4") && err.contains("params.sigma"),
             "{err}"
         );
         for l in out.lines() {
             let v: serde_json::Value = serde_json::from_str(l).unwrap();
             assert!(
-                v["T"].as_f64().is_some_and(|t| (t - 0.4958).abs() < 1e-4),
+                v["T"].as_f64().is_some_and(|t| (t - 0.2961).abs() < 1e-4),
                 "{l}"
             );
         }

@@ -33,7 +33,7 @@ fn evaluates_lines_and_reports_bad_ones() {
     let c = 4.0f64;
     let sd = c * (0.08f64 * 0.08 - 0.05 * 0.05).sqrt();
     let good = format!(
-        r#"{{"params": {{"C": 4.0, "law": "paper"}}, "v": [0, 0, 0], "lambda": 1, "com": [0, 0, 0.08, {}]}}"#,
+        r#"{{"params": {{"C": 4.0, "alpha": 0.05, "delta": 0.08, "law": "paper"}}, "v": [0, 0, 0], "lambda": 1, "com": [0, 0, 0.08, {}]}}"#,
         -sd
     );
     let input = format!(

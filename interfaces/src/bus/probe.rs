@@ -128,7 +128,6 @@ impl ProbeSamples {
                 support_pose: s.arr(),
                 q: s.legs(),
                 open_loop: true,
-                bias: s.arr(),
                 generation: u64::MAX - 1 - variant,
             },
             ground_truth: GroundTruth {

@@ -225,7 +225,10 @@ mod tests {
         big.right.hip_pitch = 100.0;
         let cut = limit_to_sole(&r, &big, &q, Side::Left, g);
         let toe = foot.sole_offset.x + foot.length / 2.0;
-        assert!((cut.left.ankle_pitch.abs() - n * toe).abs() < 1e-6 * n, "{cut:?}");
+        assert!(
+            (cut.left.ankle_pitch.abs() - n * toe).abs() < 1e-6 * n,
+            "{cut:?}"
+        );
         assert!((cut.left.ankle_roll.abs() - n * foot.width / 2.0).abs() < 1e-6 * n);
         assert_eq!(cut.right.hip_pitch, 100.0);
     }
@@ -248,7 +251,7 @@ mod tests {
                 .transform_point(&Point3::from(leg.links[i].com))
                 .coords;
             // Gravity's moment about y at the hip, (c − hip) × (−m g ẑ).
-            m_y += -(c - hip).x * leg.links[i].mass * 9.81 * -1.0;
+            m_y += (c - hip).x * leg.links[i].mass * 9.81;
         }
         // The joint must cancel it: τ = −m_y.
         assert!(

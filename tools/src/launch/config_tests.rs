@@ -388,6 +388,32 @@ fn the_built_in_launch_file_lists_every_layer_parameter() {
     let _ = std::fs::remove_dir_all(&d);
 }
 
+/// The balance layer's defaults are the shipped robot's profile: unit tests
+/// of the balance crate run what `launch.toml` ships.
+#[test]
+fn the_built_in_balance_params_are_the_balance_defaults() {
+    let d = tmpdir("balance-defaults");
+    std::fs::create_dir_all(d.join("scenarios")).unwrap();
+    std::fs::write(d.join("scenarios/paper-fig5.toml"), "duration = 1.0\n").unwrap();
+    let c = LaunchConfig::parse(super::EMBEDDED_NAME, &d, super::EMBEDDED_LAUNCH).unwrap();
+    let bal = c.processes.iter().find(|p| p.name == "balance").unwrap();
+    let p: capstep_balance::Params = serde_json::from_value(bal.params.clone().unwrap()).unwrap();
+    assert_eq!(p, capstep_balance::Params::default());
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn retired_balance_keys_are_unknown_keys() {
+    for key in capstep_balance::params::RETIRED_KEYS {
+        let m = fails(
+            &format!("[process.balance.params]\nalpha = 0.07\n{key} = 1\n"),
+            3,
+            key,
+        );
+        assert!(m.contains("unknown"), "{key}: {m}");
+    }
+}
+
 #[test]
 fn bad_numbers_of_every_kind_name_their_key() {
     for v in ["-1", "-0.5", "nan", "inf", "-inf", "0"] {

@@ -77,6 +77,37 @@ fn params<T: DeserializeOwned + Default>(log: &Log, layer: &str) -> anyhow::Resu
     }
 }
 
+/// The balance parameters recorded in the log. Keys since retired
+/// ([`capstep_balance::params::RETIRED_KEYS`]) are left out, so that a log of
+/// an earlier version still rebuilds a core (which may then differ from the
+/// logged one).
+fn balance_params(log: &Log) -> anyhow::Result<capstep_balance::Params> {
+    match log.meta(meta::PARAMS, "balance") {
+        Some(j) if j != meta::DEFAULT => capstep_balance::Params::from_recorded_json(j)
+            .with_context(|| {
+                format!(
+                    "{}: the recorded balance params do not parse",
+                    log.path.display()
+                )
+            }),
+        _ => params(log, "balance"),
+    }
+}
+
+/// The motion parameters recorded in the log, keys since retired
+/// ([`capstep_motion::params::RETIRED_KEYS`]) left out.
+fn motion_params(log: &Log) -> anyhow::Result<MotionParams> {
+    match log.meta(meta::PARAMS, "motion") {
+        Some(j) if j != meta::DEFAULT => MotionParams::from_recorded_json(j).with_context(|| {
+            format!(
+                "{}: the recorded motion params do not parse",
+                log.path.display()
+            )
+        }),
+        _ => params(log, "motion"),
+    }
+}
+
 fn by_k<T: HasHeader + Copy>(v: &[T]) -> HashMap<u64, T> {
     v.iter().map(|m| (m.header().k, *m)).collect()
 }
@@ -111,7 +142,7 @@ pub fn verify(log: &Log, layer: Layer, repeat: u32) -> anyhow::Result<Outcome> {
             })
         }
         Layer::Balance => {
-            let p: capstep_balance::Params = params(log, "balance")?;
+            let p = balance_params(log)?;
             let states = log.required::<State>("the balance layer's input")?;
             let commands = by_k(&log.messages::<Command>()?);
             let logged = by_k(&log.required::<StepPlan>("the balance layer's output")?);
@@ -168,10 +199,10 @@ pub fn verify(log: &Log, layer: Layer, repeat: u32) -> anyhow::Result<Outcome> {
             Ok(o)
         }
         Layer::Motion => {
-            let p: MotionParams = params(log, "motion")?;
+            let p = motion_params(log)?;
             p.validate()
                 .map_err(|e| anyhow::anyhow!("recorded motion params: {e}"))?;
-            let bp: capstep_balance::Params = params(log, "balance")?;
+            let bp = balance_params(log)?;
             let hz: f64 = log
                 .meta(meta::RUN, "control_hz")
                 .and_then(|v| v.parse().ok())
