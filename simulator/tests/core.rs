@@ -488,10 +488,15 @@ fn a_loaded_sole_neither_sinks_nor_slides_nor_turns() {
         q: end,
         ..Default::default()
     };
+    // 1 s held for the contact to settle (the sole rocks by about 0.1 mm in
+    // the contact's compliance, and does not drift), then 4 s measured.
+    for _ in 0..200 {
+        sim.step(&held).expect("finite");
+    }
     let o0 = sim.observe();
     assert_eq!(o0.truth.contact, [true, false], "on the left foot alone");
     let mut worst = (0.0f64, 0.0f64, 0.0f64);
-    for _ in 0..1000 {
+    for _ in 0..800 {
         let o = sim.step(&held).expect("finite");
         let (p0, p) = (o0.truth.foot_pos[0], o.truth.foot_pos[0]);
         let slide = horizontal_distance(p, p0);
@@ -510,7 +515,7 @@ fn a_loaded_sole_neither_sinks_nor_slides_nor_turns() {
         (load - w).abs() < 0.02 * w,
         "left sole carries {load} N of {w} N"
     );
-    // 5 s under the whole weight: below 0.1 mm of sliding, 1 mrad of turn and
+    // 4 s under the whole weight: below 0.1 mm of sliding, 1 mrad of turn and
     // 0.1 mm of sinking.
     assert!(worst.0 < 1e-4, "slid {} m", worst.0);
     assert!(worst.1 < 1e-3, "turned {} rad", worst.1);

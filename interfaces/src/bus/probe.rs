@@ -100,7 +100,7 @@ impl ProbeSamples {
                 v: s.arr(),
                 s: s.arr(),
                 z: s.arr(),
-                z_at_bound: [true, false],
+                z_at_bound: [true, true],
                 t_step: s.f(),
                 t_valid: true,
                 f: s.arr(),
