@@ -183,7 +183,6 @@ impl MotionCore {
                     && m.c.iter().all(|v| v.is_finite())
             })
             .map(|m| m.c);
-        // The support sole's tilt: the motion is planned in S with level axes.
         let (plan, external) = self.choose_plan(input);
         self.z = plan.z;
         self.t_rem = plan.t.max(0.0);
@@ -325,7 +324,6 @@ impl MotionCore {
         }
     }
 
-    /// Advances the motion pendulum by `t` about the pivot shifted by z.
     /// Servo torque feed-forward: the inverse dynamics of the motion model's
     /// own next two cycles from here (the LIP of eq. (1) about z, and the
     /// swing foot's spline), standing on the support sole. The measured-state
@@ -361,6 +359,7 @@ impl MotionCore {
         robot.limit_to_sole(&tau, q, side, g)
     }
 
+    /// Advances the motion pendulum by `t` about the pivot shifted by z.
     fn advance_pendulum(&mut self, t: f64) {
         let c_const = self.balance.params().c;
         for (axis, z) in [(0, self.z[0]), (2, self.z[1])] {
