@@ -4,9 +4,11 @@
 # 0.0005 rad), seeds FIRST..LAST (default 0..36; seed 0 runs noise-free), two
 # runs at a time. A run meets the claims when every 3 N·s lateral push is
 # recovered in 1 step and every 6 N·s sagittal one in ≤ 4, with no fall.
-# Usage: scripts/gait-seeds.sh [FIRST] [LAST] [Q_STD]
+# Usage: [LAUNCH=file.toml] scripts/gait-seeds.sh [FIRST] [LAST] [Q_STD]
+# (LAUNCH: another launch file, default ./launch.toml)
 set -euo pipefail
 first=${1:-0}; last=${2:-36}; q_std=${3:-0.0005}
+launch=$(realpath "${LAUNCH:-launch.toml}")
 cd "$(dirname "$0")/.."
 B=target/release/capstep
 out=$(mktemp -d)
@@ -14,7 +16,7 @@ run() {
   local seed=$1 q=$q_std
   [ "$seed" = 0 ] && q=0.0
   sed -e "s|^q_std = [^ ]*|q_std = $q|" -e "s|^seed = [^ ]*|seed = $seed|" \
-    -e "s|^scenario = \"scenarios/|scenario = \"$PWD/scenarios/|" launch.toml > "$out/launch-$seed.toml"
+    -e "s|^scenario = \"scenarios/|scenario = \"$PWD/scenarios/|" "$launch" > "$out/launch-$seed.toml"
   $B launch "$out/launch-$seed.toml" --lockstep --instance "seeds-$$-$seed" \
     --report "$out/report-$seed.json" > "$out/launch-$seed.log" 2>&1 || true
 }

@@ -4,7 +4,8 @@ use capstep_interfaces::messages::{Header, Sensors, State};
 use capstep_model::angle::wrap;
 use capstep_model::robot::{Fk, Robot, Side};
 use nalgebra::{
-    Isometry2, Isometry3, Point2, Point3, Quaternion, Translation3, UnitQuaternion, Vector3,
+    Isometry2, Isometry3, Point2, Point3, Quaternion, Translation3, UnitQuaternion, Vector2,
+    Vector3,
 };
 
 use crate::{Params, SupportTracker, VelocityFit};
@@ -37,6 +38,8 @@ pub struct Estimator {
     params: Params,
     tracker: SupportTracker,
     fit: VelocityFit,
+    /// ċ of the complementary filter (`accel_time`), W's axes, m/s.
+    filtered: Option<Vector2<f64>>,
     last: Option<State>,
     last_t: Option<f64>,
     steps: u32,
@@ -71,6 +74,7 @@ impl Estimator {
             params,
             tracker: SupportTracker::new(params),
             fit: VelocityFit::new(params.velocity_window),
+            filtered: None,
             last: None,
             last_t: None,
             steps: 0,
@@ -104,7 +108,9 @@ impl Estimator {
         }
         if self.last_t.is_some_and(|t0| t - t0 > self.params.max_gap) {
             self.fit.reset();
+            self.filtered = None;
         }
+        let dt = self.last_t.map(|t0| t - t0);
         self.last_t = Some(t);
         let fk = self.robot.fk_with_attitude(&s.q, &att);
         let heights = Side::BOTH.map(|side| fk.sole(side).translation.vector.z);
@@ -123,10 +129,20 @@ impl Estimator {
         let c = frame.inverse_transform_point(&Point3::from(com));
         self.fit
             .push(t, Point2::from(com.xy() - sole_xy(upd.support)));
-        let v = self
-            .fit
-            .velocity()
-            .map(|v| (frame.rotation.inverse() * Vector3::new(v.x, v.y, 0.0)).xy());
+        let fit = self.fit.velocity();
+        let v_w = match (self.params.accel_time, fit, self.filtered, dt) {
+            (tc, Some(v_fit), Some(v0), Some(dt))
+                if tc > 0.0 && s.accel.iter().all(|a| a.is_finite()) =>
+            {
+                // Specific force f in B: the acceleration is R f + g.
+                let a = att * Vector3::from(s.accel);
+                let predicted = v0 + a.xy() * dt;
+                Some(predicted + (v_fit - predicted) * (dt / tc).min(1.0))
+            }
+            _ => fit,
+        };
+        self.filtered = v_w;
+        let v = v_w.map(|v| (frame.rotation.inverse() * Vector3::new(v.x, v.y, 0.0)).xy());
         let swing = fk.sole(upd.support.other());
         let sw = frame.inverse_transform_point(&Point3::from(swing.translation.vector));
         let sw_x = frame.rotation.inverse() * (swing.rotation * Vector3::x());

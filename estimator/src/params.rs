@@ -33,6 +33,12 @@ pub struct Params {
     /// A gap between two valid cycles longer than this restarts the velocity
     /// fit, s. Default 0.1.
     pub max_gap: f64,
+    /// Time constant of the complementary filter of ċ, s: the IMU's
+    /// horizontal acceleration integrated, pulled towards the line fit
+    /// with this time constant, so that the joint angles' noise (which the
+    /// fit differentiates) is filtered without the fit's lag. 0: the fit
+    /// alone. Default 0.
+    pub accel_time: f64,
 }
 
 impl Default for Params {
@@ -45,6 +51,7 @@ impl Default for Params {
             contact_force: 40.0,
             initial_lambda: -1,
             max_gap: 0.1,
+            accel_time: 0.0,
         }
     }
 }
@@ -87,6 +94,12 @@ impl Params {
             return Err(format!(
                 "initial_lambda must be -1 or 1, found {}",
                 self.initial_lambda
+            ));
+        }
+        if !(self.accel_time.is_finite() && self.accel_time >= 0.0) {
+            return Err(format!(
+                "accel_time must be ≥ 0 s, found {}",
+                self.accel_time
             ));
         }
         if !pos(self.max_gap) {

@@ -442,3 +442,42 @@ fn every_non_finite_reading_is_held_or_ignored_and_counted() {
         assert_eq!(est.rejected_inputs(), 3);
     }
 }
+
+#[test]
+fn the_imu_acceleration_enters_the_velocity_through_the_complementary_filter() {
+    // Standing still (the line fit's ċ is 0) while the IMU reports 1 m/s²
+    // forward: each cycle predicts v + a dt and pulls it towards the fit by
+    // β = dt / accel_time, so v settles at a dt (1 − β) / β. Off (0), ċ is
+    // the fit's.
+    let r = Robot::builtin();
+    let sc = standing(&r);
+    let tc = 0.05;
+    let run = |accel_time: f64| {
+        let mut est = Estimator::new(
+            r.clone(),
+            Params {
+                accel_time,
+                ..Params::default()
+            },
+        )
+        .unwrap();
+        let mut last = State::default();
+        for k in 0..200 {
+            let mut s = sensors(&r, k, &sc);
+            s.accel = [1.0, 0.0, 9.81];
+            last = est.step(&s);
+        }
+        last
+    };
+    let beta = DT / tc;
+    let steady = DT * (1.0 - beta) / beta;
+    let on = run(tc);
+    assert!((on.c[1] - steady).abs() < 1e-9, "{} vs {steady}", on.c[1]);
+    assert!(on.c[3].abs() < 1e-12);
+    let off = run(0.0);
+    assert!(
+        off.c[1].abs() < 1e-12 && off.c[3].abs() < 1e-12,
+        "{:?}",
+        off.c
+    );
+}
