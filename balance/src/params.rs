@@ -193,11 +193,7 @@ impl Params {
     /// the retired behaviour off, σ derived); any other unknown key is an
     /// error.
     pub fn from_recorded_json(json: &str) -> serde_json::Result<Params> {
-        let mut v: serde_json::Value = serde_json::from_str(json)?;
-        if let Some(m) = v.as_object_mut() {
-            m.retain(|k, _| !RETIRED_KEYS.contains(&k.as_str()));
-        }
-        serde_json::from_value(v)
+        capstep_interfaces::config::from_recorded_json(json, RETIRED_KEYS)
     }
 
     /// Sagittal CoM velocity σ at the apex for V_x = V_x^max, m/s, eqs. (12),

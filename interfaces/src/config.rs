@@ -443,6 +443,20 @@ pub fn params_from_json<T: serde::de::DeserializeOwned + Default>(
     json.map_or_else(|| Ok(T::default()), serde_json::from_str)
 }
 
+/// A layer's parameters from the JSON object a log recorded, with the keys
+/// since retired (`retired`) dropped, so that logs written before their
+/// removal still rebuild a core; any other unknown key stays an error.
+pub fn from_recorded_json<T: serde::de::DeserializeOwned>(
+    json: &str,
+    retired: &[&str],
+) -> serde_json::Result<T> {
+    let mut v: serde_json::Value = serde_json::from_str(json)?;
+    if let Some(m) = v.as_object_mut() {
+        m.retain(|k, _| !retired.contains(&k.as_str()));
+    }
+    serde_json::from_value(v)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

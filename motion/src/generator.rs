@@ -52,6 +52,18 @@ struct Plan {
     f_theta: f64,
 }
 
+/// The pendulum state c = (c_x, ċ_x, c_y, ċ_y) after `t` about the pivot
+/// shifted by z, eq. (1) on each axis.
+fn propagate_pendulum(c_const: f64, c: [f64; 4], z: [f64; 2], t: f64) -> [f64; 4] {
+    let mut out = c;
+    for (axis, z) in [(0, z[0]), (2, z[1])] {
+        let (x, xd) = lip::propagate(c_const, c[axis] - z, c[axis + 1], t);
+        out[axis] = x + z;
+        out[axis + 1] = xd;
+    }
+    out
+}
+
 /// The support leg of a support sign λ.
 pub fn support_side(lambda: i8) -> Side {
     if lambda == LAMBDA_LEFT_SUPPORT {
@@ -335,11 +347,7 @@ impl MotionCore {
         let (mut c, mut swing, mut t_since, mut t_rem) =
             (self.c, self.swing, self.t_since, self.t_rem);
         for next in history.iter_mut().skip(1) {
-            for (axis, z) in [(0, self.z[0]), (2, self.z[1])] {
-                let (x, xd) = lip::propagate(c_const, c[axis] - z, c[axis + 1], dt);
-                c[axis] = x + z;
-                c[axis + 1] = xd;
-            }
+            c = propagate_pendulum(c_const, c, self.z, dt);
             swing.step(
                 self.goal,
                 t_since,
@@ -361,12 +369,7 @@ impl MotionCore {
 
     /// Advances the motion pendulum by `t` about the pivot shifted by z.
     fn advance_pendulum(&mut self, t: f64) {
-        let c_const = self.balance.params().c;
-        for (axis, z) in [(0, self.z[0]), (2, self.z[1])] {
-            let (x, xd) = lip::propagate(c_const, self.c[axis] - z, self.c[axis + 1], t);
-            self.c[axis] = x + z;
-            self.c[axis + 1] = xd;
-        }
+        self.c = propagate_pendulum(self.balance.params().c, self.c, self.z, t);
     }
 
     /// The swing foot becomes the support foot: re-express the pendulum and

@@ -73,11 +73,7 @@ impl MotionParams {
     /// Parameters recorded in a log (JSON object), [`RETIRED_KEYS`] dropped;
     /// any other unknown key is an error.
     pub fn from_recorded_json(json: &str) -> serde_json::Result<MotionParams> {
-        let mut v: serde_json::Value = serde_json::from_str(json)?;
-        if let Some(m) = v.as_object_mut() {
-            m.retain(|k, _| !RETIRED_KEYS.contains(&k.as_str()));
-        }
-        serde_json::from_value(v)
+        capstep_interfaces::config::from_recorded_json(json, RETIRED_KEYS)
     }
 
     /// Every value finite and in range; the message names the key.

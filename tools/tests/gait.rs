@@ -15,10 +15,11 @@
 //! at the 5 ms control cycle) and the lateral pushes (2, 1, 3 steps).
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
 use capstep_balance::params::Params;
 use serde_json::Value;
+
+mod common;
 
 fn repo() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
@@ -27,29 +28,9 @@ fn repo() -> PathBuf {
 /// `capstep launch` of the repository's launch file in lockstep on the
 /// scenario file `scenario`; the exit code and the report.
 fn launch(name: &str, scenario: &Path) -> (i32, Value) {
-    let dir = std::env::temp_dir().join(format!("capstep-gait-{name}-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let report = dir.join("report.json");
-    let out = Command::new(env!("CARGO_BIN_EXE_capstep"))
-        .arg("launch")
-        .arg(repo().join("launch.toml"))
-        .arg("--lockstep")
-        .arg("--scenario")
-        .arg(scenario)
-        .arg("--report")
-        .arg(&report)
-        .arg("--instance")
-        .arg(format!("gait-{name}-{}", std::process::id()))
-        .output()
-        .expect("capstep launch runs");
-    let text = std::fs::read_to_string(&report).unwrap_or_else(|e| {
-        panic!(
-            "no report ({e}); stderr:\n{}",
-            String::from_utf8_lossy(&out.stderr)
-        )
-    });
-    let code = out.status.code().unwrap_or(-1);
-    (code, serde_json::from_str(&text).expect("report is JSON"))
+    let tag = format!("gait-{name}");
+    let dir = common::dir(&tag);
+    common::launch_report(&tag, &dir, &repo().join("launch.toml"), scenario, &[])
 }
 
 fn f(v: &Value) -> f64 {
@@ -100,17 +81,24 @@ fn assert_walks_its_plan(seg: &Value) {
     assert!(f(&seg["step_y_std"]) <= 0.003, "lateral step: {what}");
 }
 
-#[test]
-fn paper_fig5_walks_its_plan_and_recovers_the_papers_pushes() {
-    let (code, r) = launch("fig5", &repo().join("scenarios/paper-fig5.toml"));
+/// Runs `scenarios/<file>` without a fall and asserts targets 1 and 2 on
+/// each of its `segments` command segments; the report.
+fn walks_its_plan(name: &str, file: &str, segments: usize) -> Value {
+    let (code, r) = launch(name, &repo().join("scenarios").join(file));
     assert_eq!(code, 0, "{r:#}");
     assert_eq!(r["fell"], Value::Bool(false));
-    // Walking on the spot between the pushes, then forward.
     let gait = r["gait"].as_array().expect("a gait section");
-    assert_eq!(gait.len(), 2, "{r:#}");
+    assert_eq!(gait.len(), segments, "{r:#}");
     for seg in gait {
         assert_walks_its_plan(seg);
     }
+    r
+}
+
+#[test]
+fn paper_fig5_walks_its_plan_and_recovers_the_papers_pushes() {
+    // Walking on the spot between the pushes, then forward.
+    let r = walks_its_plan("fig5", "paper-fig5.toml", 2);
     // Three 3 N·s pushes from the side, each recovered in one step (today:
     // in LATERAL_STEPS); three 6 N·s from behind, in at most four.
     let pushes = r["pushes"].as_array().unwrap();
@@ -128,14 +116,7 @@ fn paper_fig5_walks_its_plan_and_recovers_the_papers_pushes() {
 
 #[test]
 fn a_short_walk_walks_its_plan_in_every_direction() {
-    let (code, r) = launch("walk", &repo().join("scenarios/walk-short.toml"));
-    assert_eq!(code, 0, "{r:#}");
-    assert_eq!(r["fell"], Value::Bool(false));
-    let gait = r["gait"].as_array().expect("a gait section");
-    assert_eq!(gait.len(), 5, "{r:#}");
-    for seg in gait {
-        assert_walks_its_plan(seg);
-    }
+    let r = walks_its_plan("walk", "walk-short.toml", 5);
     // Each command walked within 20 % (0.05 rad/s for a zero heading rate).
     for seg in r["velocity"].as_array().unwrap() {
         let (want, got) = (&seg["commanded"], &seg["achieved"]);

@@ -3,7 +3,6 @@
 //! lockstep, with the repository's launch.toml; the tests check the report.
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
 use serde_json::Value;
 
@@ -31,7 +30,6 @@ fn launch_with(
     std::fs::create_dir_all(&dir).unwrap();
     let scenario_path = dir.join("scenario.toml");
     std::fs::write(&scenario_path, scenario).unwrap();
-    let report = dir.join("report.json");
     let launch_file = match launch_text {
         Some(text) => {
             let f = dir.join("launch.toml");
@@ -40,27 +38,13 @@ fn launch_with(
         }
         None => repo().join("launch.toml"),
     };
-    let out = Command::new(env!("CARGO_BIN_EXE_capstep"))
-        .arg("launch")
-        .arg(launch_file)
-        .args(flags)
-        .arg("--lockstep")
-        .arg("--scenario")
-        .arg(&scenario_path)
-        .arg("--report")
-        .arg(&report)
-        .arg("--instance")
-        .arg(format!("pipe-{name}-{}", std::process::id()))
-        .output()
-        .expect("capstep launch runs");
-    let text = std::fs::read_to_string(&report).unwrap_or_else(|e| {
-        panic!(
-            "no report ({e}); stderr:\n{}",
-            String::from_utf8_lossy(&out.stderr)
-        )
-    });
-    let code = out.status.code().unwrap_or(-1);
-    (code, serde_json::from_str(&text).expect("report is JSON"))
+    common::launch_report(
+        &format!("pipe-{name}"),
+        &dir,
+        &launch_file,
+        &scenario_path,
+        flags,
+    )
 }
 
 fn f(v: &Value) -> f64 {

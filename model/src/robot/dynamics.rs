@@ -50,6 +50,19 @@ fn link_infos(robot: &Robot) -> [&LinkInfo; LINKS] {
     out
 }
 
+/// Origin and unit axis, in S, of joint `j` of the leg on `side`, from the
+/// link poses of [`poses_in_sole`] (a joint's frame is its child link's).
+fn joint_axis(
+    robot: &Robot,
+    poses: &[Isometry3<f64>; LINKS],
+    side: Side,
+    j: usize,
+) -> (Vector3<f64>, Vector3<f64>) {
+    let frame = &poses[link_index(side, j)];
+    let axis = frame.rotation * robot.leg(side).joints[j].axis.into_inner();
+    (frame.translation.vector, axis)
+}
+
 /// Angular velocity that turns `a` into `b` in `dt`, in the frame both are
 /// expressed in, rad/s.
 fn angular_velocity(a: &Isometry3<f64>, b: &Isometry3<f64>, dt: f64) -> Vector3<f64> {
@@ -97,12 +110,9 @@ pub fn single_support_torques(
     };
     let mut tau = Legs::default();
     for side in Side::BOTH {
-        let leg = robot.leg(side);
         let mut t = [0.0; 6];
         for (j, tj) in t.iter_mut().enumerate() {
-            let frame = &poses[1][link_index(side, j)];
-            let o = frame.translation.vector;
-            let axis = frame.rotation * leg.joints[j].axis.into_inner();
+            let (o, axis) = joint_axis(robot, &poses[1], side, j);
             // Links j..5 of this leg are the joint's child side.
             let child = |l: usize| (link_index(side, j)..=link_index(side, 5)).contains(&l);
             *tj = if side == support {
@@ -134,9 +144,7 @@ pub fn limit_to_sole(robot: &Robot, tau: &Legs, q: &Legs, support: Side, g: f64)
     let leg = support.of_mut(&mut out);
     let mut t = leg.to_array();
     for j in [4, 5] {
-        let frame = poses[link_index(support, j)];
-        let o = frame.translation.vector;
-        let axis = frame.rotation * robot.leg(support).joints[j].axis.into_inner();
+        let (o, axis) = joint_axis(robot, &poses, support, j);
         let moments = corners.map(|p| axis.dot(&(p - o).cross(&weight)));
         let lo = moments.iter().copied().fold(f64::INFINITY, f64::min);
         let hi = moments.iter().copied().fold(f64::NEG_INFINITY, f64::max);
@@ -179,9 +187,7 @@ mod tests {
         let poses = poses_in_sole(&r, &q, Side::Left);
         let infos = link_infos(&r);
         for (j, got) in [(4, tau.left.ankle_pitch), (5, tau.left.ankle_roll)] {
-            let frame = poses[link_index(Side::Left, j)];
-            let o = frame.translation.vector;
-            let axis = frame.rotation * r.leg(Side::Left).joints[j].axis.into_inner();
+            let (o, axis) = joint_axis(&r, &poses, Side::Left, j);
             // Gravity's moment on the links above joint j, which the joint
             // (acting with −τ on them) cancels.
             let above = (0..LINKS)

@@ -77,35 +77,31 @@ fn params<T: DeserializeOwned + Default>(log: &Log, layer: &str) -> anyhow::Resu
     }
 }
 
-/// The balance parameters recorded in the log. Keys since retired
-/// ([`capstep_balance::params::RETIRED_KEYS`]) are left out, so that a log of
-/// an earlier version still rebuilds a core (which may then differ from the
-/// logged one).
-fn balance_params(log: &Log) -> anyhow::Result<capstep_balance::Params> {
-    match log.meta(meta::PARAMS, "balance") {
-        Some(j) if j != meta::DEFAULT => capstep_balance::Params::from_recorded_json(j)
-            .with_context(|| {
-                format!(
-                    "{}: the recorded balance params do not parse",
-                    log.path.display()
-                )
-            }),
-        _ => params(log, "balance"),
-    }
-}
-
-/// The motion parameters recorded in the log, keys since retired
-/// ([`capstep_motion::params::RETIRED_KEYS`]) left out.
-fn motion_params(log: &Log) -> anyhow::Result<MotionParams> {
-    match log.meta(meta::PARAMS, "motion") {
-        Some(j) if j != meta::DEFAULT => MotionParams::from_recorded_json(j).with_context(|| {
+/// The parameters of `layer` recorded in the log, read by `parse` (which
+/// leaves out the layer's keys since retired, so that a log of an earlier
+/// version still rebuilds a core, which may then differ from the logged one).
+fn recorded_params<T: DeserializeOwned + Default>(
+    log: &Log,
+    layer: &str,
+    parse: fn(&str) -> serde_json::Result<T>,
+) -> anyhow::Result<T> {
+    match log.meta(meta::PARAMS, layer) {
+        Some(j) if j != meta::DEFAULT => parse(j).with_context(|| {
             format!(
-                "{}: the recorded motion params do not parse",
+                "{}: the recorded {layer} params do not parse",
                 log.path.display()
             )
         }),
-        _ => params(log, "motion"),
+        _ => params(log, layer),
     }
+}
+
+fn balance_params(log: &Log) -> anyhow::Result<capstep_balance::Params> {
+    recorded_params(log, "balance", capstep_balance::Params::from_recorded_json)
+}
+
+fn motion_params(log: &Log) -> anyhow::Result<MotionParams> {
+    recorded_params(log, "motion", MotionParams::from_recorded_json)
 }
 
 fn by_k<T: HasHeader + Copy>(v: &[T]) -> HashMap<u64, T> {

@@ -198,6 +198,40 @@ pub fn spawn_lockstep_launch(
         .unwrap()
 }
 
+/// Runs `capstep launch LAUNCH_FILE FLAGS --lockstep --scenario SCENARIO` on
+/// instance `<tag>-<pid>`, reporting into `dir`; the exit code and the report
+/// (a missing report panics with the launcher's stderr).
+pub fn launch_report(
+    tag: &str,
+    dir: &Path,
+    launch_file: &Path,
+    scenario: &Path,
+    flags: &[&str],
+) -> (i32, Value) {
+    let report = dir.join("report.json");
+    let out = Command::new(EXE)
+        .arg("launch")
+        .arg(launch_file)
+        .args(flags)
+        .arg("--lockstep")
+        .arg("--scenario")
+        .arg(scenario)
+        .arg("--report")
+        .arg(&report)
+        .arg("--instance")
+        .arg(format!("{tag}-{}", std::process::id()))
+        .output()
+        .expect("capstep launch runs");
+    let text = std::fs::read_to_string(&report).unwrap_or_else(|e| {
+        panic!(
+            "no report ({e}); stderr:\n{}",
+            String::from_utf8_lossy(&out.stderr)
+        )
+    });
+    let code = out.status.code().unwrap_or(-1);
+    (code, serde_json::from_str(&text).expect("report is JSON"))
+}
+
 /// Starts `capstep node logger` on `instance` writing `log` (with `extra`
 /// flags) and waits until it is ready.
 pub fn start_logger(instance: &str, log: &Path, extra: &[&str]) -> Proc {
