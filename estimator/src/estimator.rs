@@ -8,7 +8,7 @@ use nalgebra::{
     Vector3,
 };
 
-use crate::{Params, SupportTracker, VelocityFit};
+use crate::{LipFilter, Params, SupportTracker, VelocityFit};
 
 /// Sensors → CoM state `c = (c_x, ċ_x, c_y, ċ_y)` in S and support sign λ.
 ///
@@ -28,6 +28,9 @@ use crate::{Params, SupportTracker, VelocityFit};
 ///   Only the IMU's yaw change over the window enters. At a support exchange
 ///   the stored positions are moved to the new sole, so ċ stays continuous
 ///   (the feet are assumed still on the ground then).
+///   With `lip_accel_std` > 0 the same positions go through the pendulum's
+///   Kalman filter ([`LipFilter`]) instead: no lag on a pendulum swing, a
+///   third of the fit's noise (the fit still decides when ċ is valid).
 /// - Non-finite joint angles or attitude, or a time that does not advance:
 ///   the last valid state is held with `valid = false` and counted
 ///   ([`Estimator::rejected_inputs`]). Non-finite sole forces count as
@@ -38,6 +41,8 @@ pub struct Estimator {
     params: Params,
     tracker: SupportTracker,
     fit: VelocityFit,
+    /// The pendulum's Kalman filter (`lip_accel_std` > 0).
+    lip: Option<LipFilter>,
     /// ċ of the complementary filter (`accel_time`), W's axes, m/s.
     filtered: Option<Vector2<f64>>,
     last: Option<State>,
@@ -69,7 +74,16 @@ impl Estimator {
     /// An estimator for `robot`; fails with a message naming the bad key.
     pub fn new(robot: Robot, params: Params) -> Result<Self, String> {
         params.validate()?;
+        let h = robot.standing_com_over_left_sole().z;
+        let lip = (params.lip_accel_std > 0.0).then(|| {
+            LipFilter::new(
+                (capstep_model::lip::GRAVITY / h).sqrt(),
+                params.lip_accel_std,
+                params.lip_position_std,
+            )
+        });
         Ok(Self {
+            lip,
             robot,
             params,
             tracker: SupportTracker::new(params),
@@ -109,6 +123,9 @@ impl Estimator {
         if self.last_t.is_some_and(|t0| t - t0 > self.params.max_gap) {
             self.fit.reset();
             self.filtered = None;
+            if let Some(lip) = &mut self.lip {
+                lip.reset();
+            }
         }
         let dt = self.last_t.map(|t0| t - t0);
         self.last_t = Some(t);
@@ -122,14 +139,21 @@ impl Estimator {
             // Stored c − old sole become c − new sole.
             let shift = sole_xy(old) - sole_xy(upd.support);
             self.fit.reframe(&Isometry2::new(shift, 0.0));
+            if let Some(lip) = &mut self.lip {
+                lip.reframe(shift);
+            }
             self.steps = self.steps.saturating_add(1);
         }
         // CoM reference point (origin of B) in S, eq. notation c of §V.
         let com = fk.com_reference();
         let c = frame.inverse_transform_point(&Point3::from(com));
-        self.fit
-            .push(t, Point2::from(com.xy() - sole_xy(upd.support)));
-        let fit = self.fit.velocity();
+        let rel = Point2::from(com.xy() - sole_xy(upd.support));
+        self.fit.push(t, rel);
+        let fit = match &mut self.lip {
+            // Valid once the line fit would be, for the same start-up.
+            Some(lip) => Some(lip.update(t, rel)).filter(|_| self.fit.velocity().is_some()),
+            None => self.fit.velocity(),
+        };
         let v_w = match (self.params.accel_time, fit, self.filtered, dt) {
             (tc, Some(v_fit), Some(v0), Some(dt))
                 if tc > 0.0 && s.accel.iter().all(|a| a.is_finite()) =>

@@ -9,16 +9,19 @@
 //! `capstep_model::robot`, rotated by the IMU attitude; the CoM reference
 //! point (origin of B, between the hips, paper §I) is expressed in the support
 //! frame S; the support foot is tracked by [`SupportTracker`]; the velocity
-//! comes from the [`VelocityFit`] filter. Only the joint angles and the IMU
+//! comes from the [`VelocityFit`] line fit, or from the pendulum's
+//! Kalman filter [`LipFilter`] (`lip_accel_std`). Only the joint angles and the IMU
 //! attitude are required; the foot forces may speed up contact detection.
 
 mod estimator;
+mod lip_filter;
 pub mod node;
 mod params;
 mod support;
 mod velocity;
 
 pub use estimator::Estimator;
+pub use lip_filter::LipFilter;
 pub use params::Params;
 pub use support::{SupportTracker, SupportUpdate};
 pub use velocity::VelocityFit;

@@ -39,6 +39,15 @@ pub struct Params {
     /// fit differentiates) is filtered without the fit's lag. 0: the fit
     /// alone. Default 0.
     pub accel_time: f64,
+    /// ċ from a Kalman filter of the pendulum about the support sole
+    /// ([`crate::LipFilter`]) instead of the line fit: the standard deviation
+    /// of the CoM acceleration the pendulum leaves out (ZMP offset, pushes),
+    /// m/s². Larger: less lag, more noise. 0: the line fit. Default 0.
+    pub lip_accel_std: f64,
+    /// The filter's position noise: standard deviation of the kinematic CoM
+    /// position, m (0.0003 for joint-angle noise of 0.0005 rad). Default
+    /// 0.0003.
+    pub lip_position_std: f64,
 }
 
 impl Default for Params {
@@ -52,6 +61,8 @@ impl Default for Params {
             initial_lambda: -1,
             max_gap: 0.1,
             accel_time: 0.0,
+            lip_accel_std: 0.0,
+            lip_position_std: 0.0003,
         }
     }
 }
@@ -100,6 +111,24 @@ impl Params {
             return Err(format!(
                 "accel_time must be ≥ 0 s, found {}",
                 self.accel_time
+            ));
+        }
+        if !(self.lip_accel_std.is_finite() && self.lip_accel_std >= 0.0) {
+            return Err(format!(
+                "lip_accel_std must be ≥ 0 m/s², found {}",
+                self.lip_accel_std
+            ));
+        }
+        if !pos(self.lip_position_std) {
+            return Err(format!(
+                "lip_position_std must be > 0 m, found {}",
+                self.lip_position_std
+            ));
+        }
+        if self.lip_accel_std > 0.0 && self.accel_time > 0.0 {
+            return Err(format!(
+                "accel_time ({}) and lip_accel_std ({}) are two filters of ċ: set one of them to 0",
+                self.accel_time, self.lip_accel_std
             ));
         }
         if !pos(self.max_gap) {

@@ -481,3 +481,67 @@ fn the_imu_acceleration_enters_the_velocity_through_the_complementary_filter() {
         off.c
     );
 }
+
+#[test]
+fn the_pendulum_filter_follows_a_pendulum_swing_that_the_line_fit_lags() {
+    // The trunk swings as the pendulum (2) about the left sole centre, with
+    // C = sqrt(g / h) of the robot's standing CoM: the pendulum filter
+    // tracks ċ without the line fit's lag of (N − 1)/2 cycles.
+    let r = Robot::builtin();
+    let h = r.standing_com_over_left_sole().z;
+    let c = (capstep_model::lip::GRAVITY / h).sqrt();
+    let run = |lip_accel_std: f64| {
+        let mut est = Estimator::new(
+            r.clone(),
+            Params {
+                lip_accel_std,
+                ..Params::default()
+            },
+        )
+        .unwrap();
+        let mut sc = standing(&r);
+        let h0 = sc.trunk.translation.vector.z;
+        let mut worst = 0.0f64;
+        for k in 0..40u64 {
+            let t = k as f64 * DT;
+            // a lateral swing through its apex, a slow forward drift
+            let (ch, sh) = ((c * t).cosh(), (c * t).sinh());
+            let (x, xd) = (-0.03 * ch + 0.05 / c * sh, -0.03 * c * sh + 0.05 * ch);
+            let (y, yd) = (-0.09 * ch + 0.3 / c * sh, -0.09 * c * sh + 0.3 * ch);
+            sc.trunk = trunk_at(Vector3::new(x, HIP_Y + y, h0), UnitQuaternion::identity());
+            let st = est.step(&sensors(&r, k, &sc));
+            assert_eq!(st.lambda, LAMBDA_LEFT_SUPPORT);
+            if k >= 20 {
+                worst = worst.max((st.c[1] - xd).abs()).max((st.c[3] - yd).abs());
+            }
+        }
+        worst
+    };
+    let (filter, fit) = (run(1.0), run(0.0));
+    assert!(filter < 3e-3, "filter error {filter} m/s");
+    // the fit: 2 cycles (20 ms) of lag on ÿ = C² y, 0.7–1.6 m/s²
+    assert!(fit > 1e-2, "fit error {fit} m/s");
+}
+
+#[test]
+fn the_two_filters_of_the_velocity_exclude_each_other() {
+    let p = Params {
+        accel_time: 0.1,
+        lip_accel_std: 1.0,
+        ..Params::default()
+    };
+    let e = Estimator::new(Robot::builtin(), p).unwrap_err();
+    assert!(
+        e.contains("accel_time") && e.contains("lip_accel_std"),
+        "{e}"
+    );
+    for (accel, pos) in [(-1.0, 3e-4), (f64::NAN, 3e-4), (1.0, 0.0)] {
+        let p = Params {
+            lip_accel_std: accel,
+            lip_position_std: pos,
+            ..Params::default()
+        };
+        let e = Estimator::new(Robot::builtin(), p).unwrap_err();
+        assert!(e.contains("lip_"), "{e}");
+    }
+}
