@@ -85,9 +85,17 @@ fn a_one_cell_push_map_bisects_real_runs() {
             "{p:?} vs {j}"
         );
     }
-    assert!(stdout.contains("| right (270°) |"), "{stdout}");
+    // The printed tables carry this run's result: the map's row and the
+    // comparison with the references, min–max over the one phase.
+    let max_dv = cell["max_dv"].as_f64().unwrap();
+    let row = stdout
+        .lines()
+        .find(|l| l.starts_with("| right (270°) |"))
+        .unwrap_or_else(|| panic!("no map row: {stdout}"));
     assert!(
-        stdout.contains("| right = outward | 0.22 | 0.60 |"),
-        "{stdout}"
+        row.ends_with(&format!("| {max_dv:.2} |")),
+        "{row} vs {max_dv}"
     );
+    let reference_row = format!("| right = outward | 0.22 | 0.60 | {max_dv:.2}–{max_dv:.2} |");
+    assert!(stdout.contains(&reference_row), "{reference_row}: {stdout}");
 }

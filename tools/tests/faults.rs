@@ -47,32 +47,6 @@ fn wait(inst: &str, what: &str, ok: impl Fn(&Value) -> bool) -> Value {
     }
 }
 
-/// The default launch file with `restart = "on-failure"` for the layers.
-pub fn restarting_launch_file(dir: &std::path::Path) -> std::path::PathBuf {
-    let text =
-        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../launch.toml")).unwrap();
-    let mut out = String::new();
-    for line in text.lines() {
-        if line.starts_with("scenario = ") {
-            continue;
-        }
-        out += line;
-        out += "\n";
-        if [
-            "[process.estimator]",
-            "[process.balance]",
-            "[process.motion]",
-        ]
-        .contains(&line)
-        {
-            out += "restart = \"on-failure\"\nmax_restarts = 3\n";
-        }
-    }
-    let f = dir.join("launch.toml");
-    std::fs::write(&f, out).unwrap();
-    f
-}
-
 #[test]
 fn each_layer_killed_in_turn_is_restarted_and_the_run_goes_on() {
     let d = common::dir("faults");
@@ -80,8 +54,15 @@ fn each_layer_killed_in_turn_is_restarted_and_the_run_goes_on() {
     let log = d.join("run.mcap");
     let rep = d.join("report.json");
     let scenario = concat!(env!("CARGO_MANIFEST_DIR"), "/../scenarios/swap-pushes.toml");
-    let launch_file = restarting_launch_file(&d);
-    let launcher = common::spawn_lockstep_launch(Some(&launch_file), &inst, scenario, &log, &rep);
+    // The shipped launch file: it restarts the three layers on failure.
+    let launch_file = concat!(env!("CARGO_MANIFEST_DIR"), "/../launch.toml");
+    let launcher = common::spawn_lockstep_launch(
+        Some(std::path::Path::new(launch_file)),
+        &inst,
+        scenario,
+        &log,
+        &rep,
+    );
     let mut killed = Vec::new();
     let mut k = common::cycles_in(2.0);
     for layer in ["motion", "estimator", "balance"] {
@@ -130,29 +111,23 @@ fn each_layer_killed_in_turn_is_restarted_and_the_run_goes_on() {
         assert!(x["new_pid"].as_u64() > Some(0));
         assert!(x["at"].as_f64().unwrap() >= 2.0, "{x}");
     }
-    assert!(
-        r["fall_time"]
-            .as_f64()
-            .is_none_or(|t| t > restarts[0]["at"].as_f64().unwrap() + 2.0),
-        "fell right after the motion restart: {r}"
-    );
+    assert_eq!(r["fell"], false, "fell after a restart: {r}");
+    for x in restarts {
+        let down = x["downtime_s"].as_f64().unwrap();
+        assert!(down > 0.0 && down < 1.0, "{x}");
+    }
     // The log kept recording through the restarts, and marks each gap with
     // the launcher's events: EXITED (1) then RESTARTED (2), per layer.
     assert!(r["log"]["cycles"].as_u64() == Some(n + 1), "{r}");
-    let script = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/swap_continuity.py");
-    if let Ok(o) = Command::new("python3").arg(script).arg(&log).output() {
-        if o.status.success() {
-            let c: Value = serde_json::from_slice(&o.stdout).unwrap();
-            assert_eq!(c["gaps"], serde_json::json!([]), "{c}");
-            assert_eq!(c["duplicates"], serde_json::json!([]), "{c}");
-            let ev: Vec<_> = c["events"]
-                .as_array()
-                .unwrap()
-                .iter()
-                .map(|e| (e["kind"].as_u64().unwrap(), e["signal"].as_i64().unwrap()))
-                .collect();
-            assert_eq!(ev, [(1, 9), (2, 0), (1, 9), (2, 0), (1, 9), (2, 0)], "{c}");
-        }
-    }
+    let c = common::continuity(&log);
+    assert_eq!(c["gaps"], serde_json::json!([]), "{c}");
+    assert_eq!(c["duplicates"], serde_json::json!([]), "{c}");
+    let ev: Vec<_> = c["events"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|e| (e["kind"].as_u64().unwrap(), e["signal"].as_i64().unwrap()))
+        .collect();
+    assert_eq!(ev, [(1, 9), (2, 0), (1, 9), (2, 0), (1, 9), (2, 0)], "{c}");
     let _ = std::fs::remove_dir_all(&d);
 }

@@ -69,15 +69,16 @@ fn walks_on_the_spot_and_absorbs_a_push() {
     let dp = f(&p["momentum_change"][0]);
     assert!((dp - 2.0).abs() < 0.02, "{p:#}");
     // The estimator against the truth: exact kinematics (noise-free joint
-    // angles) put c within 1 mm; its ċ is a 5-sample line fit, within
-    // 0.15 m/s RMS of the true velocity; State[k] arrived for every cycle
-    // but the first.
+    // angles) put c within 10 µm (measured 0.02 / 0.3 µm RMS); its ċ, a
+    // 5-sample line fit, within 0.02 m/s RMS of the true velocity (measured
+    // 0.008 / 0.010 m/s in this lockstep run at f197587: twice that as the
+    // margin); State[k] arrived for every cycle but the first.
     let est = &r["estimator"]["all"];
     assert!(
         est["samples"].as_u64() >= Some(common::cycles_in(8.0) - 1),
         "{est}"
     );
-    for (i, limit) in [(0, 1e-3), (1, 0.15), (2, 1e-3), (3, 0.15)] {
+    for (i, limit) in [(0, 1e-5), (1, 0.02), (2, 1e-5), (3, 0.02)] {
         let e = f(&est["rms"][i]);
         assert!(e < limit, "RMS of c[{i}] {e}: {est}");
     }

@@ -8,7 +8,6 @@
 
 mod common;
 
-use std::path::Path;
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
@@ -58,20 +57,6 @@ fn swap(inst: &str, extra: &[&str]) -> Output {
 
 fn text(b: &[u8]) -> String {
     String::from_utf8_lossy(b).into_owned()
-}
-
-/// The continuity of the joint targets in `log` (tests/swap_continuity.py),
-/// or `None` without python3 and its `mcap` package.
-pub fn continuity(log: &Path) -> Option<Value> {
-    let script = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/swap_continuity.py");
-    let o = Command::new("python3").arg(script).arg(log).output().ok()?;
-    if !o.status.success() {
-        let err = text(&o.stderr);
-        assert!(err.contains("No module named"), "{err}");
-        eprintln!("*** SKIPPED the log check: python3 has no `mcap` package ***");
-        return None;
-    }
-    Some(serde_json::from_slice(&o.stdout).unwrap())
 }
 
 #[test]
@@ -176,29 +161,28 @@ fn three_swaps_while_walking_with_pushes_and_three_refused() {
     assert!(out_
         .clone()
         .all(|p| p["code"] == 0 && p["stopped_by_launcher"] == false));
-    if let Some(c) = continuity(&log) {
-        assert_eq!(c["duplicates"], serde_json::json!([]), "{c}");
-        assert_eq!(c["gaps"], serde_json::json!([]), "{c}");
-        let at = c["swaps"].as_array().unwrap();
-        assert_eq!(at.len(), 3, "{c}");
-        let normal = c["dq_max_normal"].as_f64().unwrap();
-        assert!(normal > 0.0);
-        for s in at {
-            assert_eq!(s["to"].as_u64(), s["from"].as_u64().map(|g| g + 1), "{s}");
-            assert!(
-                s["dq"].as_f64().unwrap() <= normal,
-                "{s} vs normal {normal}"
-            );
-        }
-        let kinds: Vec<_> = c["events"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .map(|e| e["kind"].as_u64().unwrap())
-            .collect();
-        // 3 swaps (3), then 2 failed ones (4).
-        assert_eq!(kinds, [3, 3, 3, 4, 4], "{c}");
+    let c = common::continuity(&log);
+    assert_eq!(c["duplicates"], serde_json::json!([]), "{c}");
+    assert_eq!(c["gaps"], serde_json::json!([]), "{c}");
+    let at = c["swaps"].as_array().unwrap();
+    assert_eq!(at.len(), 3, "{c}");
+    let normal = c["dq_max_normal"].as_f64().unwrap();
+    assert!(normal > 0.0);
+    for s in at {
+        assert_eq!(s["to"].as_u64(), s["from"].as_u64().map(|g| g + 1), "{s}");
+        assert!(
+            s["dq"].as_f64().unwrap() <= normal,
+            "{s} vs normal {normal}"
+        );
     }
+    let kinds: Vec<_> = c["events"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|e| e["kind"].as_u64().unwrap())
+        .collect();
+    // 3 swaps (3), then 2 failed ones (4).
+    assert_eq!(kinds, [3, 3, 3, 4, 4], "{c}");
     let _ = std::fs::remove_dir_all(&d);
 }
 

@@ -259,6 +259,13 @@ fn nodes_get_only_the_flags_they_accept() {
         "/x/capstep node motion --instance t1 --control-hz 100 --lockstep --params-json {\"xi\":0.5} \
          --balance-params-json {\"vx_max\":0.2}"
     );
+    // The console's line: each parameter object as its number of keys.
+    let motion = p.iter().find(|q| q.name == "motion").unwrap();
+    assert_eq!(
+        motion.summary(),
+        "/x/capstep node motion --instance t1 --control-hz 100 --lockstep --params-json {1 keys} \
+         --balance-params-json {1 keys}"
+    );
     assert!(p.iter().all(|q| q.wait_ready && q.is_node));
     assert!(p
         .iter()

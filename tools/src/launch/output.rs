@@ -127,6 +127,12 @@ impl Console {
         }
     }
 
+    /// A message of the launcher for the log only (the console's tee), not
+    /// printed: what is too long for a person to read while the run goes.
+    pub fn record(&self, msg: &str) {
+        self.tee("launch", true, msg);
+    }
+
     /// A message of the launcher itself, on stderr.
     pub fn note(&self, msg: &str) {
         self.tee("launch", true, msg);

@@ -78,6 +78,22 @@ impl Planned {
         }
         s
     }
+
+    /// The command line for the console: every JSON object argument (the
+    /// parameters, a takeover state) shortened to its number of keys. The
+    /// whole line goes to the log ([`Planned::display`]).
+    pub fn summary(&self) -> String {
+        let mut s = self.program.display().to_string();
+        for a in &self.args {
+            let a = a.to_string_lossy();
+            s.push(' ');
+            match serde_json::from_str::<serde_json::Map<String, serde_json::Value>>(&a) {
+                Ok(m) if a.starts_with('{') => s.push_str(&format!("{{{} keys}}", m.len())),
+                _ => s.push_str(&a),
+            }
+        }
+        s
+    }
 }
 
 /// Builds every enabled process's command line. `exe` is this executable.

@@ -282,8 +282,9 @@ fn start_and_watch(
                     "started {} (pid {}): {}",
                     p.name,
                     r.child.id(),
-                    p.display()
+                    p.summary()
                 ));
+                console.record(&format!("command of {}: {}", p.name, p.display()));
                 children.push(r);
             }
             Err(e) => {

@@ -375,6 +375,10 @@ impl Supervisor {
         let new_pid = new.child.id();
         self.console.note(&format!(
             "swap: started {process} (pid {new_pid}) to take over from pid {old_pid}: {}",
+            plan.summary()
+        ));
+        self.console.record(&format!(
+            "command of {process} (pid {new_pid}): {}",
             plan.display()
         ));
         children.push(new);

@@ -311,3 +311,24 @@ pub fn run_pipeline(tag: &str, log: &Path, duration: &str) -> Value {
     assert_eq!(code, Some(0), "logger: {err:?}");
     counts_line(&out)
 }
+
+/// The continuity of the joint targets and the launcher's events in `log`
+/// (tests/swap_continuity.py, read with the Python `mcap` package, not
+/// capstep's reader). Fails the test when python3 or the packages of
+/// tests/clients/requirements.txt are missing: the check never skips.
+pub fn continuity(log: &Path) -> Value {
+    let script = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/swap_continuity.py");
+    let need = "python3 with tools/tests/clients/requirements.txt \
+                (python3 -m pip install -r tools/tests/clients/requirements.txt)";
+    let o = Command::new("python3")
+        .arg(script)
+        .arg(log)
+        .output()
+        .unwrap_or_else(|e| panic!("the log check needs {need}: {e}"));
+    assert!(
+        o.status.success(),
+        "the log check needs {need}: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    serde_json::from_slice(&o.stdout).unwrap()
+}
