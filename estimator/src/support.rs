@@ -1,7 +1,6 @@
 //! Support foot tracking and support-exchange detection from kinematics
 //! (and, optionally, the foot force sensors).
 
-use capstep_interfaces::messages::{LAMBDA_LEFT_SUPPORT, LAMBDA_RIGHT_SUPPORT};
 use capstep_model::robot::Side;
 
 use crate::Params;
@@ -37,14 +36,6 @@ pub struct SupportTracker {
     armed: bool,
 }
 
-fn side_of(lambda: i8) -> Side {
-    if lambda == LAMBDA_RIGHT_SUPPORT {
-        Side::Right
-    } else {
-        Side::Left
-    }
-}
-
 impl SupportTracker {
     pub fn new(params: Params) -> Self {
         Self {
@@ -56,15 +47,13 @@ impl SupportTracker {
 
     /// The current support foot (`initial_lambda`'s before the first update).
     pub fn support(&self) -> Side {
-        self.support.unwrap_or(side_of(self.params.initial_lambda))
+        self.support
+            .unwrap_or(Side::of_support(self.params.initial_lambda))
     }
 
     /// Support sign λ of the current support foot.
     pub fn lambda(&self) -> i8 {
-        match self.support() {
-            Side::Left => LAMBDA_LEFT_SUPPORT,
-            Side::Right => LAMBDA_RIGHT_SUPPORT,
-        }
+        self.support().support_lambda()
     }
 
     /// One cycle: sole heights (left, right) in m along z of W, normal foot
@@ -81,7 +70,7 @@ impl SupportTracker {
                 } else if d < -p.touch_height {
                     Side::Right
                 } else {
-                    side_of(p.initial_lambda)
+                    Side::of_support(p.initial_lambda)
                 };
                 self.support = Some(s);
                 s

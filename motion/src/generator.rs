@@ -64,15 +64,6 @@ fn propagate_pendulum(c_const: f64, c: [f64; 4], z: [f64; 2], t: f64) -> [f64; 4
     out
 }
 
-/// The support leg of a support sign λ.
-pub fn support_side(lambda: i8) -> Side {
-    if lambda == LAMBDA_LEFT_SUPPORT {
-        Side::Left
-    } else {
-        Side::Right
-    }
-}
-
 /// The motion generator. Pure: no I/O, no clocks.
 #[derive(Debug, Clone)]
 pub struct MotionCore {
@@ -211,7 +202,7 @@ impl MotionCore {
         self.goal = [cx + plan.f[0], cy + plan.f[1], plan.f_theta];
         // Support exchange within this cycle: at T (paper §VIII: "if the step
         // time T is near zero"), or now on early ground contact.
-        let swing_side = support_side(self.lambda).other();
+        let swing_side = Side::of_support(self.lambda).other();
         let min_phase = self.params.min_contact_phase;
         let early_contact = self.t_since >= min_phase
             && input.foot_force[swing_side.index()] > self.params.contact_force;
@@ -362,7 +353,11 @@ impl MotionCore {
             *next = self.legs.joint_targets(self.lambda, &c, &swing, Some(q)).0;
         }
         let [q0, q1, q2] = &history;
-        let (robot, side, g) = (self.legs.robot(), support_side(self.lambda), lip::GRAVITY);
+        let (robot, side, g) = (
+            self.legs.robot(),
+            Side::of_support(self.lambda),
+            lip::GRAVITY,
+        );
         let tau = robot.single_support_torques([q0, q1, q2], dt, side, g);
         robot.limit_to_sole(&tau, q, side, g)
     }

@@ -6,7 +6,6 @@ use capstep_interfaces::messages::Legs;
 use capstep_model::robot::{Robot, Side};
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 
-use crate::generator::support_side;
 use crate::params::MotionParams;
 use crate::swing::SwingFoot;
 
@@ -66,7 +65,7 @@ impl LegTargets {
                 Translation3::from(Vector3::new(x, y, z)),
                 UnitQuaternion::from_euler_angles(0.0, 0.0, yaw),
             );
-        let (left, right) = match support_side(lambda) {
+        let (left, right) = match Side::of_support(lambda) {
             Side::Left => (support, swing_sole),
             Side::Right => (swing_sole, support),
         };

@@ -87,6 +87,24 @@ impl Side {
         }
     }
 
+    /// The side of the support foot that support sign λ names (paper §V:
+    /// `LAMBDA_RIGHT_SUPPORT` the right foot, `LAMBDA_LEFT_SUPPORT` the left).
+    pub fn of_support(lambda: i8) -> Side {
+        if lambda == capstep_interfaces::LAMBDA_RIGHT_SUPPORT {
+            Side::Right
+        } else {
+            Side::Left
+        }
+    }
+
+    /// Support sign λ with this side's foot on the ground.
+    pub fn support_lambda(self) -> i8 {
+        match self {
+            Side::Left => capstep_interfaces::LAMBDA_LEFT_SUPPORT,
+            Side::Right => capstep_interfaces::LAMBDA_RIGHT_SUPPORT,
+        }
+    }
+
     pub fn other(self) -> Side {
         match self {
             Side::Left => Side::Right,

@@ -8,7 +8,7 @@ use anyhow::anyhow;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
-use super::push_map::{Cell, PushMap};
+use super::map::{Cell, PushMap};
 
 const FONT: &[u8] = include_bytes!("../../assets/DejaVuSansMono.ttf");
 const FAMILY: &str = "sans-serif";

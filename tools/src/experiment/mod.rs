@@ -10,6 +10,7 @@
 
 pub mod bisect;
 pub mod heatmap;
+pub mod map;
 pub mod pool;
 pub mod push_map;
 pub mod random;

@@ -8,7 +8,7 @@
 
 use std::fmt::Write;
 
-use super::push_map::{Cell, PushMap};
+use super::map::{Cell, PushMap};
 
 /// One reference: a direction of the map and what the paper and IHMC's
 /// Atlas tests survived, m/s.

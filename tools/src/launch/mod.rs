@@ -9,6 +9,7 @@
 //! without a simulator ends when all processes have exited, or after
 //! `duration` wall seconds.
 
+mod args;
 mod cleanup;
 mod config;
 pub mod control;
@@ -32,14 +33,11 @@ mod config_tests;
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use std::time::Duration;
 
 use capstep_interfaces::config::ConfigError;
 
+pub use args::LaunchArgs;
 pub use config::LaunchConfig;
-
-/// How long a node may take to print `ready`.
-pub const READY_TIMEOUT: Duration = Duration::from_secs(20);
 
 /// The launch file built into the binary, used when no file is named and
 /// there is no `launch.toml` in the current directory.
@@ -49,46 +47,6 @@ pub const EMBEDDED_LAUNCH: &str = include_str!("../../../launch.toml");
 pub const EMBEDDED_DIR: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/..");
 /// How the embedded file is named in messages.
 pub const EMBEDDED_NAME: &str = "<embedded>/launch.toml";
-
-/// `capstep launch` options. Flags override the launch file.
-#[derive(Debug, Clone, clap::Args)]
-#[command(after_help = "\
-Exit status: 0 the run completed and the robot did not fall; 1 it fell; \
-2 bad input (launch file, flags), a process failed to start or died \
-unexpectedly; 130 interrupted (SIGINT/SIGTERM) before the run completed.
-
-With no arguments: ./launch.toml, or the built-in launch file, which runs \
-the paper's experiment (scenarios/paper-fig5.toml, realtime).")]
-pub struct LaunchArgs {
-    /// Launch file [default: ./launch.toml, else the built-in one].
-    pub launch_file: Option<PathBuf>,
-    /// Scenario file (velocity commands, pushes); overrides `scenario`.
-    #[arg(long, value_name = "FILE")]
-    pub scenario: Option<PathBuf>,
-    /// Run duration in sim seconds; overrides `duration`.
-    #[arg(long, value_name = "S")]
-    pub duration: Option<f64>,
-    /// Step only when the joint targets of the cycle have arrived.
-    #[arg(long, conflicts_with = "realtime")]
-    pub lockstep: bool,
-    /// Pace to the wall clock; late targets are missed deadlines.
-    #[arg(long)]
-    pub realtime: bool,
-    /// MCAP log of every topic (written by the logger process).
-    #[arg(long, value_name = "FILE.mcap")]
-    pub log: Option<PathBuf>,
-    /// Serve every topic live to Foxglove (WebSocket, from the logger
-    /// process) on HOST:PORT [default address: 127.0.0.1:8765].
-    #[arg(long, value_name = "ADDR", num_args = 0..=1,
-          default_missing_value = crate::logger::live::DEFAULT_ADDR)]
-    pub foxglove: Option<String>,
-    /// Where to write the run report [default: a file in the temp directory].
-    #[arg(long, value_name = "FILE.json")]
-    pub report: Option<PathBuf>,
-    /// Bus instance (service prefix capstep/<NAME>/); overrides `instance`.
-    #[arg(long, value_name = "NAME")]
-    pub instance: Option<String>,
-}
 
 /// A bad flag value: exit 2, nothing started.
 fn bad_flag(flag: &str, message: String) -> anyhow::Error {

@@ -11,6 +11,10 @@ use std::time::{Duration, Instant};
 
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
+/// The line a node prints on stdout once its subscriptions and publishers
+/// are open (or it logs `<name> ready`, see [`ReadyWatch`]).
+pub const READY_TOKEN: &str = "ready";
+
 /// ANSI colors for the prefixes, one per process in start order.
 const COLORS: [&str; 6] = ["36", "33", "35", "32", "34", "31"];
 
@@ -189,7 +193,7 @@ impl ReadyWatch {
 
     /// Whether `line` (of stdout when `stdout`) announces readiness.
     pub fn matches(&self, line: &str, stdout: bool) -> bool {
-        if stdout && line.trim() == super::supervise::READY_TOKEN {
+        if stdout && line.trim() == READY_TOKEN {
             return true;
         }
         let word = |c: Option<char>| c.is_some_and(|c| c.is_alphanumeric() || c == '_');

@@ -8,6 +8,7 @@ use std::time::{Duration, Instant};
 
 use capstep_interfaces::exit;
 
+use super::args::{LaunchArgs, READY_TIMEOUT};
 use super::cleanup::{clean_instance, describe_node};
 use super::config::{LaunchConfig, Mode};
 use super::node_flags::LOGGER;
@@ -17,7 +18,6 @@ use super::report::{LaunchInfo, LaunchReport, LogInfo, SimReport};
 use super::status::StatusLine;
 use super::supervise::{describe_exit, spawn, stop_all, Running, STOP_GRACE};
 use super::supervisor::Supervisor;
-use super::{LaunchArgs, READY_TIMEOUT};
 
 /// Exit status when SIGINT/SIGTERM ended the run early (128 + SIGINT).
 pub const INTERRUPTED: u8 = 130;

@@ -17,10 +17,6 @@ use super::output::{spawn_reader, Console, ReadyWatch};
 use super::plan::Planned;
 use super::report::ProcessExit;
 
-/// The line a node prints on stdout once its subscriptions and publishers
-/// are open (or it logs `<name> ready`, see [`ReadyWatch`]).
-pub const READY_TOKEN: &str = "ready";
-
 /// How long children get between SIGTERM and SIGKILL.
 pub const STOP_GRACE: Duration = Duration::from_secs(3);
 
@@ -79,7 +75,7 @@ pub fn describe_exit(s: &ExitStatus) -> String {
 /// Spawns `p` as the leader of a new process group, stdin closed, stdout and
 /// stderr forwarded through `console`, with its real-time settings applied
 /// (a refusal is a note on the console). `index` picks its color; with
-/// `ready` its stdout is watched for [`READY_TOKEN`]. Used for the first
+/// `ready` its stdout is watched for [`super::output::READY_TOKEN`]. Used for the first
 /// start, restarts and swaps alike.
 pub fn spawn(
     p: &Planned,
