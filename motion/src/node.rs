@@ -275,8 +275,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                         &handover_pub,
                         &handover::message(HANDOVER_ACTIVE, generation, k),
                     )?;
-                    targets_pub.publish(&out.targets)?;
+                    // The state first: whoever waits for JointTargets[k]
+                    // (the lockstep simulator) then finds MotionState[k] too.
                     state_pub.publish(&out.state)?;
+                    targets_pub.publish(&out.targets)?;
                     tracing::info!(
                         k,
                         generation,
@@ -369,8 +371,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 }
             }
         }
-        targets_pub.publish(&out.targets)?;
+        // The state first: whoever waits for JointTargets[k] (the lockstep
+        // simulator, for the gait report) then finds MotionState[k] too.
         state_pub.publish(&out.state)?;
+        targets_pub.publish(&out.targets)?;
     }
     Ok(())
 }
