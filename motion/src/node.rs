@@ -386,18 +386,14 @@ fn wait_for_logger(
     log_ack: &capstep_interfaces::bus::Subscriber<LogAck>,
     k: u64,
 ) -> anyhow::Result<()> {
-    let deadline = Instant::now() + handover::LOGGER_WAIT;
-    let mut acked = None;
-    while Instant::now() < deadline && log_ack.publisher_count() > 0 {
-        if let Some(a) = log_ack.latest()? {
-            acked = Some(a.k);
-        }
-        if acked.is_some_and(|a| a >= k) {
-            return Ok(());
-        }
-        if waiter.wait(Duration::from_millis(5))? == Wake::Stop {
-            break;
-        }
+    if log_ack.publisher_count() > 0 {
+        let mut acked = 0;
+        waiter.wait_for_log_ack(
+            log_ack,
+            k,
+            Instant::now() + handover::LOGGER_WAIT,
+            &mut acked,
+        )?;
     }
     Ok(())
 }

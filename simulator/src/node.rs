@@ -327,13 +327,7 @@ fn wait_for_logger(
         return Ok(());
     }
     let deadline = Instant::now() + Duration::from_secs(5);
-    waiter.wait_until(deadline, || {
-        if let Some(a) = ports.log_ack.latest()? {
-            *acked = (*acked).max(a.k);
-        }
-        // A logger that went away does not hold the run.
-        Ok(*acked + LOG_LAG >= k || ports.log_ack.publisher_count() == 0)
-    })?;
+    waiter.wait_for_log_ack(&ports.log_ack, k - LOG_LAG, deadline, acked)?;
     Ok(())
 }
 

@@ -12,13 +12,13 @@ mod balance_eval;
 mod bench;
 mod bus_probe;
 mod cmd;
+mod control_client;
 mod echo;
 mod experiment;
 mod launch;
 mod logger;
 mod plot;
 mod replay;
-mod swap;
 
 #[derive(Parser)]
 #[command(
@@ -52,9 +52,9 @@ enum Cmd {
     /// Draw the paper's Fig. 5 from a log: CoM, ZMP and footsteps over time.
     Plot(plot::PlotArgs),
     /// Replace the running motion process of a launched run while it walks.
-    Swap(swap::SwapArgs),
+    Swap(control_client::SwapArgs),
     /// The processes of a launched run: PID, state, uptime, restarts, last cycle.
-    Status(swap::StatusArgs),
+    Status(control_client::StatusArgs),
     /// Push-recovery experiments of many real lockstep runs: push-map, random-pushes.
     #[command(subcommand)]
     Experiment(experiment::ExperimentCmd),
@@ -118,8 +118,8 @@ fn main() -> ExitCode {
         Cmd::BalanceEval(args) => balance_eval::run(args),
         Cmd::Replay(args) => replay::run(args),
         Cmd::Plot(args) => plot::run(args),
-        Cmd::Swap(args) => swap::swap(args),
-        Cmd::Status(args) => swap::status(args),
+        Cmd::Swap(args) => control_client::swap(args),
+        Cmd::Status(args) => control_client::status(args),
         Cmd::Experiment(cmd) => experiment::run(cmd),
         Cmd::Bench(args) => bench::run(args),
         Cmd::BusProbe(cmd) => bus_probe::run(cmd),

@@ -9,7 +9,7 @@ use iceoryx2::prelude::*;
 use iceoryx2::waitset::{WaitSet as IoxWaitSet, WaitSetRunResult};
 
 use super::{stop, BusError, HasHeader, Subscriber, Wakeable};
-use crate::messages::Message;
+use crate::messages::{LogAck, Message};
 
 /// Why [`Waiter::wait`] or [`Waiter::wait_until`] returned.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -152,6 +152,32 @@ impl Waiter<'_> {
             }
             if self.wait(deadline - now)? == Wake::Stop {
                 return Ok(Wake::Stop);
+            }
+        }
+    }
+
+    /// Waits until a connected logger has acknowledged cycle `k` on
+    /// `log_ack` ([`LogAck`]), `deadline` passes or a stop is requested,
+    /// checking every 5 ms whether `log_ack` is attached or not. A logger that
+    /// goes away (no publisher) does not hold the caller. `acked` keeps the
+    /// highest cycle acknowledged, across calls.
+    pub fn wait_for_log_ack(
+        &self,
+        log_ack: &Subscriber<LogAck>,
+        k: u64,
+        deadline: Instant,
+        acked: &mut u64,
+    ) -> Result<Wake, BusError> {
+        loop {
+            let slice = deadline.min(Instant::now() + Duration::from_millis(5));
+            let wake = self.wait_until(slice, || {
+                if let Some(a) = log_ack.latest()? {
+                    *acked = (*acked).max(a.k);
+                }
+                Ok(*acked >= k || log_ack.publisher_count() == 0)
+            })?;
+            if wake != Wake::Timeout || Instant::now() >= deadline {
+                return Ok(wake);
             }
         }
     }

@@ -209,7 +209,7 @@ impl Relays {
             let clock = nix::unistd::getpid();
             // SAFETY: between fork and exec the closure makes only
             // async-signal-safe system calls (prctl(2), getppid(2)) and
-            // allocates nothing (as the launcher's `supervise::spawn`).
+            // allocates nothing (as the launcher's `child::spawn`).
             unsafe {
                 cmd.pre_exec(move || {
                     let gone = || std::io::Error::from_raw_os_error(libc::ESRCH);

@@ -10,6 +10,7 @@
 //! `duration` wall seconds.
 
 mod args;
+mod child;
 mod cleanup;
 mod config;
 pub mod control;
@@ -22,8 +23,7 @@ mod report;
 mod restart;
 pub mod rt;
 mod run;
-mod status;
-mod supervise;
+mod status_line;
 mod supervisor;
 mod swap;
 mod toml_read;

@@ -98,7 +98,7 @@ impl Planned {
 
 /// Builds every enabled process's command line. `exe` is this executable.
 /// The simulator, when present, is placed last: it is started after the
-/// others (see `supervise`).
+/// others (see `run.rs`).
 pub fn plan(
     cfg: &LaunchConfig,
     run: &RunSettings,

@@ -9,14 +9,14 @@ use std::time::{Duration, Instant};
 use capstep_interfaces::exit;
 
 use super::args::{LaunchArgs, READY_TIMEOUT};
+use super::child::{describe_exit, spawn, stop_all, Running, STOP_GRACE};
 use super::cleanup::{clean_instance, describe_node};
 use super::config::{LaunchConfig, Mode};
 use super::node_flags::LOGGER;
 use super::output::Console;
 use super::plan::{plan, Planned, RunSettings, SIMULATOR};
 use super::report::{LaunchInfo, LaunchReport, LogInfo, SimReport};
-use super::status::StatusLine;
-use super::supervise::{describe_exit, spawn, stop_all, Running, STOP_GRACE};
+use super::status_line::StatusLine;
 use super::supervisor::Supervisor;
 
 /// Exit status when SIGINT/SIGTERM ended the run early (128 + SIGINT).

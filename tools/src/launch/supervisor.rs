@@ -17,6 +17,7 @@ use capstep_interfaces::{
 use nix::sys::signal::{killpg, Signal};
 use serde_json::json;
 
+use super::child::{describe_exit, spawn, Running};
 use super::cleanup::clean_instance;
 use super::config::LaunchConfig;
 use super::control::{self, Incoming, Request, Server};
@@ -24,7 +25,6 @@ use super::monitor::Monitor;
 use super::output::Console;
 use super::plan::{Planned, SIMULATOR};
 use super::restart::{code_and_signal, Decision, Policy, RestartRecord};
-use super::supervise::{describe_exit, spawn, Running};
 use super::swap::{replacement, SwapJob, SwapRecord, OLD_EXIT_WAIT};
 
 /// A restart waiting for its backoff.
