@@ -29,6 +29,7 @@ pub mod controller;
 pub mod eval;
 pub mod lateral;
 pub mod layer;
+#[cfg(feature = "node")]
 pub mod node;
 pub mod nominal;
 pub mod params;

@@ -15,6 +15,7 @@
 
 mod estimator;
 mod lip_filter;
+#[cfg(feature = "node")]
 pub mod node;
 mod params;
 mod support;

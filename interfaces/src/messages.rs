@@ -12,6 +12,7 @@
 //! time, and the sensor time stamp of cycle `k`, which every layer copies from
 //! its input so that the end-to-end latency can be measured at the simulator.
 
+#[cfg(feature = "bus")]
 use iceoryx2::prelude::*;
 use serde::{Deserialize, Serialize};
 
@@ -23,8 +24,8 @@ pub const LAMBDA_LEFT_SUPPORT: i8 = -1;
 pub const LAMBDA_RIGHT_SUPPORT: i8 = 1;
 
 /// Stamp of one cycle, copied from input to output by every layer.
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Serialize, Deserialize)]
-#[type_name("capstep::Header")]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "bus", derive(ZeroCopySend), type_name("capstep::Header"))]
 #[repr(C)]
 pub struct Header {
     /// Cycle number, counted by the simulator from 0.
@@ -38,8 +39,8 @@ pub struct Header {
 
 /// The six joints of one leg, in kinematic order from the hip, rad (angles),
 /// rad/s (rates) or N·m (torques).
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Serialize, Deserialize)]
-#[type_name("capstep::LegJoints")]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "bus", derive(ZeroCopySend), type_name("capstep::LegJoints"))]
 #[repr(C)]
 pub struct LegJoints {
     pub hip_yaw: f64,
@@ -88,8 +89,8 @@ impl LegJoints {
 }
 
 /// Both legs' joints.
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Serialize, Deserialize)]
-#[type_name("capstep::Legs")]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "bus", derive(ZeroCopySend), type_name("capstep::Legs"))]
 #[repr(C)]
 pub struct Legs {
     pub left: LegJoints,
@@ -122,8 +123,8 @@ impl Legs {
 }
 
 /// What a real robot's sensors report in cycle k. Simulator → estimator.
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Serialize, Deserialize)]
-#[type_name("capstep::Sensors")]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "bus", derive(ZeroCopySend), type_name("capstep::Sensors"))]
 #[repr(C)]
 pub struct Sensors {
     pub header: Header,
@@ -142,8 +143,8 @@ pub struct Sensors {
 }
 
 /// Estimator output: the CoM state relative to the support foot.
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Serialize, Deserialize)]
-#[type_name("capstep::State")]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "bus", derive(ZeroCopySend), type_name("capstep::State"))]
 #[repr(C)]
 pub struct State {
     pub header: Header,
@@ -166,8 +167,8 @@ pub struct State {
 /// Velocity command V = (Vx, Vy, Vθ) in force for cycle k, in the robot's
 /// heading frame: m/s, m/s, rad/s. Published by the simulator each cycle from
 /// the scenario and the latest [`CommandRequest`].
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Serialize, Deserialize)]
-#[type_name("capstep::Command")]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "bus", derive(ZeroCopySend), type_name("capstep::Command"))]
 #[repr(C)]
 pub struct Command {
     pub header: Header,
@@ -176,8 +177,8 @@ pub struct Command {
 
 /// The push applied in cycle k (zero when none): an impulse on the trunk, N·s,
 /// in W. Published by the simulator each cycle.
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Serialize, Deserialize)]
-#[type_name("capstep::Push")]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "bus", derive(ZeroCopySend), type_name("capstep::Push"))]
 #[repr(C)]
 pub struct Push {
     pub header: Header,
@@ -189,8 +190,12 @@ pub struct Push {
 }
 
 /// A request from `capstep cmd` to change V; latched by the simulator.
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Serialize, Deserialize)]
-#[type_name("capstep::CommandRequest")]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(
+    feature = "bus",
+    derive(ZeroCopySend),
+    type_name("capstep::CommandRequest")
+)]
 #[repr(C)]
 pub struct CommandRequest {
     pub seq: u64,
@@ -199,8 +204,12 @@ pub struct CommandRequest {
 
 /// A request from `capstep push`: an impulse on the trunk at the next cycle,
 /// N·s in W.
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Serialize, Deserialize)]
-#[type_name("capstep::PushRequest")]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(
+    feature = "bus",
+    derive(ZeroCopySend),
+    type_name("capstep::PushRequest")
+)]
 #[repr(C)]
 pub struct PushRequest {
     pub seq: u64,
@@ -208,8 +217,8 @@ pub struct PushRequest {
 }
 
 /// Balance output: the step parameters of paper §VII, in S.
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Serialize, Deserialize)]
-#[type_name("capstep::StepPlan")]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "bus", derive(ZeroCopySend), type_name("capstep::StepPlan"))]
 #[repr(C)]
 pub struct StepPlan {
     pub header: Header,
@@ -239,8 +248,12 @@ pub struct StepPlan {
 }
 
 /// Joint position targets for cycle k. Motion → simulator.
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Serialize, Deserialize)]
-#[type_name("capstep::JointTargets")]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(
+    feature = "bus",
+    derive(ZeroCopySend),
+    type_name("capstep::JointTargets")
+)]
 #[repr(C)]
 pub struct JointTargets {
     pub header: Header,
@@ -257,8 +270,12 @@ pub struct JointTargets {
 
 /// The motion layer's internal state, published each cycle so a replacement
 /// can take over (hot-swap) and the log shows it.
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Serialize, Deserialize)]
-#[type_name("capstep::MotionState")]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(
+    feature = "bus",
+    derive(ZeroCopySend),
+    type_name("capstep::MotionState")
+)]
 #[repr(C)]
 pub struct MotionState {
     pub header: Header,
@@ -290,8 +307,12 @@ pub struct MotionState {
 
 /// Simulator ground truth, for logging and evaluation only: no controller
 /// layer may read it.
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Serialize, Deserialize)]
-#[type_name("capstep::GroundTruth")]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(
+    feature = "bus",
+    derive(ZeroCopySend),
+    type_name("capstep::GroundTruth")
+)]
 #[repr(C)]
 pub struct GroundTruth {
     pub header: Header,
@@ -326,8 +347,8 @@ pub struct GroundTruth {
 /// The logger's acknowledgement: every message up to cycle `k` is recorded.
 /// In lockstep the simulator keeps at most [`LOG_LAG`] cycles ahead of it, so
 /// the logger never loses a sample (a topic buffers 512 per subscriber).
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Serialize, Deserialize)]
-#[type_name("capstep::LogAck")]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "bus", derive(ZeroCopySend), type_name("capstep::LogAck"))]
 #[repr(C)]
 pub struct LogAck {
     pub k: u64,
@@ -355,8 +376,8 @@ pub const HANDOVER_ABORT: u8 = 4;
 /// The hot-swap handshake between two motion processes (see
 /// `capstep_motion::node`): never both, never neither, publish a cycle's
 /// JointTargets.
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Serialize, Deserialize)]
-#[type_name("capstep::Handover")]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "bus", derive(ZeroCopySend), type_name("capstep::Handover"))]
 #[repr(C)]
 pub struct Handover {
     /// [`HANDOVER_READY`], [`HANDOVER_ACCEPT`], [`HANDOVER_ACTIVE`] or
@@ -391,8 +412,12 @@ pub const EVENT_SWAP_FAILED: u8 = 4;
 
 /// What the launcher saw happen to its processes, for the log
 /// (`/capstep/events`): a restart's gap is marked by EXITED … RESTARTED.
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Serialize, Deserialize)]
-#[type_name("capstep::ProcessEvent")]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(
+    feature = "bus",
+    derive(ZeroCopySend),
+    type_name("capstep::ProcessEvent")
+)]
 #[repr(C)]
 pub struct ProcessEvent {
     /// The last cycle the launcher had seen (Sensors) when it happened.
@@ -440,9 +465,20 @@ impl Message for ProcessEvent {
 }
 
 /// A message type with its topic name. The service name on the bus is
-/// `capstep/<instance>/<TOPIC>`.
+/// `capstep/<instance>/<TOPIC>`; with the `bus` feature every message can be
+/// sent zero-copy.
+#[cfg(feature = "bus")]
 pub trait Message:
     ZeroCopySend + Copy + Default + core::fmt::Debug + Serialize + for<'de> Deserialize<'de> + 'static
+{
+    const TOPIC: &'static str;
+}
+
+/// A message type with its topic name (the data alone, without the `bus`
+/// feature).
+#[cfg(not(feature = "bus"))]
+pub trait Message:
+    Copy + Default + core::fmt::Debug + Serialize + for<'de> Deserialize<'de> + 'static
 {
     const TOPIC: &'static str;
 }

@@ -4,8 +4,10 @@
 
 pub mod generator;
 pub mod guard;
+#[cfg(feature = "node")]
 pub mod handover;
 pub mod legs;
+#[cfg(feature = "node")]
 pub mod node;
 pub mod params;
 pub mod swing;

@@ -10,6 +10,7 @@ pub mod estimate_error;
 pub mod evaluate;
 pub mod gait;
 pub mod measure;
+#[cfg(feature = "node")]
 pub mod node;
 pub mod noise;
 pub mod report;
