@@ -113,230 +113,243 @@ pub fn verify(log: &Log, layer: Layer, repeat: u32) -> anyhow::Result<Outcome> {
     let t0 = Instant::now();
     let passes = repeat.max(1);
     match layer {
-        Layer::Estimator => {
-            let p: capstep_estimator::Params = params(log, "estimator")?;
-            let sensors = log.required::<Sensors>("the estimator's input")?;
-            let logged = by_k(&log.required::<State>("the estimator's output")?);
-            let inputs: Vec<(Sensors, Option<State>)> = sensors
-                .iter()
-                .map(|s| (*s, logged.get(&s.header.k).copied()))
-                .collect();
-            let decode = t0.elapsed();
-            run_passes(layer, passes, decode, inputs.len(), |first| {
-                let mut est = Estimator::new(Robot::builtin(), p)
-                    .map_err(|e| anyhow::anyhow!("estimator params: {e}"))?;
-                let mut c = Compare::new("/state");
-                let mut missing = 0;
-                for (s, l) in &inputs {
-                    let out = est.step(s);
-                    match l {
-                        Some(l) => c.check(s.header.k, l, &out)?,
-                        None => missing += 1,
-                    }
-                }
-                Ok((vec![c], missing, first))
-            })
-        }
-        Layer::Balance => {
-            let p = balance_params(log)?;
-            let states = log.required::<State>("the balance layer's input")?;
-            let commands = by_k(&log.messages::<Command>()?);
-            let logged = by_k(&log.required::<StepPlan>("the balance layer's output")?);
-            let inputs: Vec<(State, Option<Command>, Option<StepPlan>)> = states
-                .iter()
-                .map(|s| {
-                    let k = s.header.k;
-                    (*s, commands.get(&k).copied(), logged.get(&k).copied())
-                })
-                .collect();
-            let decode = t0.elapsed();
-            let notes = std::cell::RefCell::new(Vec::new());
-            let mut o = run_passes(layer, passes, decode, inputs.len(), |first| {
-                let balance =
-                    Balance::new(p).map_err(|e| anyhow::anyhow!("balance params: {e}"))?;
-                let mut layer = BalanceLayer::new(balance);
-                let mut c = Compare::new("/step_plan");
-                let mut missing = 0;
-                let mut inferred = Inferred::default();
-                for (s, cmd, l) in &inputs {
-                    let Some(l) = l else {
-                        layer.step(s, cmd.as_ref());
-                        missing += 1;
-                        continue;
-                    };
-                    // StepPlan.v is the V the plan was made for: when it is
-                    // Command[k]'s, the node had it (no alternative to keep).
-                    let same_v = |c: &Command| {
-                        c.v.iter()
-                            .zip(&l.v)
-                            .all(|(a, b)| a.to_bits() == b.to_bits())
-                    };
-                    let before = match cmd {
-                        Some(c) if !same_v(c) => Some(layer.clone()),
-                        _ => None,
-                    };
-                    let mut out = layer.step(s, cmd.as_ref());
-                    let mut mask = 0;
-                    if let Some(mut trial) = before.filter(|_| !c.same(l, &out).unwrap_or(false)) {
-                        let o = trial.step(s, None);
-                        if c.same(l, &o)? {
-                            (layer, out, mask) = (trial, o, NO_COMMAND);
-                        }
-                    }
-                    inferred.count(mask);
-                    c.check(s.header.k, l, &out)?;
-                }
-                if first {
-                    *notes.borrow_mut() = inferred.notes();
-                }
-                Ok((vec![c], missing, first))
-            })?;
-            o.notes = notes.into_inner();
-            Ok(o)
-        }
-        Layer::Motion => {
-            let p = motion_params(log)?;
-            p.validate()
-                .map_err(|e| anyhow::anyhow!("recorded motion params: {e}"))?;
-            let bp = balance_params(log)?;
-            let hz: f64 = log
-                .meta(meta::RUN, "control_hz")
-                .and_then(|v| v.parse().ok())
-                .filter(|v: &f64| v.is_finite() && *v > 0.0)
-                .context("the log records no valid control_hz: cannot rebuild the motion core")?;
-            let sensors = log.required::<Sensors>("the motion layer's cycle")?;
-            let commands = by_k(&log.messages::<Command>()?);
-            let states = by_k(&log.messages::<State>()?);
-            let plans = by_k(&log.messages::<StepPlan>()?);
-            let targets = by_k(&log.required::<JointTargets>("the motion layer's output")?);
-            let mstates = by_k(&log.required::<MotionState>("the motion layer's output")?);
-            type In = (
-                Sensors,
-                Option<Command>,
-                Option<State>,
-                Option<StepPlan>,
-                Option<(JointTargets, MotionState)>,
-            );
-            let inputs: Vec<In> = sensors
-                .iter()
-                .map(|s| {
-                    let k = s.header.k;
-                    let out = targets.get(&k).copied().zip(mstates.get(&k).copied());
-                    (
-                        *s,
-                        commands.get(&k).copied(),
-                        states.get(&k).copied(),
-                        plans.get(&k).copied(),
-                        out,
-                    )
-                })
-                .collect();
-            let decode = t0.elapsed();
-            let notes = std::cell::RefCell::new(Vec::new());
-            let mut o = run_passes(layer, passes, decode, inputs.len(), |first| {
-                let balance =
-                    Balance::new(bp).map_err(|e| anyhow::anyhow!("balance params: {e}"))?;
-                let core = MotionCore::new(p, balance, 1.0 / hz, Robot::builtin());
-                let mut ct = Compare::new("/joint_targets");
-                let mut cm = Compare::new("/motion_state");
-                let mut missing = 0;
-                let mut inferred = Inferred::default();
-                // The states the node may be in (core, latched V): more than
-                // one only after a command change that the node may have
-                // seen a cycle late, until the outputs tell them apart.
-                let mut candidates = vec![(core, [0.0f64; 3])];
-                for (s, cmd, state, plan, logged) in &inputs {
-                    let plan = if p.open_loop { None } else { *plan };
-                    let input = |mask: u8, v: [f64; 3]| MotionInput {
-                        header: s.header,
-                        plan: plan.filter(|_| mask & NO_PLAN == 0),
-                        measured: state.filter(|_| mask & NO_STATE == 0),
-                        v: match cmd {
-                            Some(c) if mask & NO_COMMAND == 0 => c.v,
-                            _ => v,
-                        },
-                        foot_force: s.foot_force,
-                    };
-                    let Some((jt, ms)) = logged else {
-                        for (core, v) in &mut candidates {
-                            let i = input(0, *v);
-                            core.step(&i);
-                            *v = i.v;
-                        }
-                        missing += 1;
-                        continue;
-                    };
-                    let present = [
-                        (state.is_some(), NO_STATE),
-                        (plan.is_some(), NO_PLAN),
-                        (cmd.is_some(), NO_COMMAND),
-                    ]
-                    .into_iter()
-                    .filter(|(p, _)| *p)
-                    .fold(0, |acc, (_, bit)| acc | bit);
-                    let mut next = Vec::new();
-                    let mut chosen = None;
-                    for (core, v) in &candidates {
-                        let changed = cmd.is_some_and(|c| c.v != *v);
-                        // When V changes, the node may take it this cycle or
-                        // later: keep the first match of each.
-                        let (mut with_cmd, mut without_cmd) = (false, false);
-                        let masks = std::iter::once(0).chain(MASKS);
-                        for m in masks.filter(|m| m & !present == 0) {
-                            let drops_cmd = m & NO_COMMAND != 0;
-                            if drops_cmd && !changed {
-                                continue; // same input as without the flag
-                            }
-                            if (drops_cmd && without_cmd) || (!drops_cmd && with_cmd) {
-                                continue;
-                            }
-                            let mut trial = core.clone();
-                            let i = input(m, *v);
-                            let o = trial.step(&i);
-                            if ct.same(jt, &o.targets)? && cm.same(ms, &o.state)? {
-                                chosen.get_or_insert((o, m));
-                                next.push((trial, i.v));
-                                with_cmd |= !drops_cmd || !changed;
-                                without_cmd |= drops_cmd || !changed;
-                                if with_cmd && without_cmd {
-                                    break;
-                                }
-                            }
-                        }
-                    }
-                    // Bounded: the hypotheses of an early take of the new V
-                    // come first, the one that has not taken it yet last.
-                    if next.len() > MAX_CANDIDATES {
-                        let last = next.pop();
-                        next.truncate(MAX_CANDIDATES - 1);
-                        next.extend(last);
-                    }
-                    let (out, mask) = match chosen {
-                        Some(c) => c,
-                        None => {
-                            // No input reproduces the log: report the
-                            // difference with the full input, go on from it.
-                            let (mut core, v) = candidates.swap_remove(0);
-                            let i = input(0, v);
-                            let o = core.step(&i);
-                            next = vec![(core, i.v)];
-                            (o, 0)
-                        }
-                    };
-                    candidates = next;
-                    inferred.count(mask);
-                    ct.check(s.header.k, jt, &out.targets)?;
-                    cm.check(s.header.k, ms, &out.state)?;
-                }
-                if first {
-                    *notes.borrow_mut() = inferred.notes();
-                }
-                Ok((vec![ct, cm], missing, first))
-            })?;
-            o.notes = notes.into_inner();
-            Ok(o)
-        }
+        Layer::Estimator => verify_estimator(log, passes, t0),
+        Layer::Balance => verify_balance(log, passes, t0),
+        Layer::Motion => verify_motion(log, passes, t0),
     }
+}
+
+/// `--verify estimator`: the core re-run over the logged inputs `passes` times; the
+/// first pass is compared with the logged outputs.
+fn verify_estimator(log: &Log, passes: u32, t0: Instant) -> anyhow::Result<Outcome> {
+    let layer = Layer::Estimator;
+    let p: capstep_estimator::Params = params(log, "estimator")?;
+    let sensors = log.required::<Sensors>("the estimator's input")?;
+    let logged = by_k(&log.required::<State>("the estimator's output")?);
+    let inputs: Vec<(Sensors, Option<State>)> = sensors
+        .iter()
+        .map(|s| (*s, logged.get(&s.header.k).copied()))
+        .collect();
+    let decode = t0.elapsed();
+    run_passes(layer, passes, decode, inputs.len(), |first| {
+        let mut est = Estimator::new(Robot::builtin(), p)
+            .map_err(|e| anyhow::anyhow!("estimator params: {e}"))?;
+        let mut c = Compare::new("/state");
+        let mut missing = 0;
+        for (s, l) in &inputs {
+            let out = est.step(s);
+            match l {
+                Some(l) => c.check(s.header.k, l, &out)?,
+                None => missing += 1,
+            }
+        }
+        Ok((vec![c], missing, first))
+    })
+}
+
+/// `--verify balance`: the core re-run over the logged inputs `passes` times; the
+/// first pass is compared with the logged outputs.
+fn verify_balance(log: &Log, passes: u32, t0: Instant) -> anyhow::Result<Outcome> {
+    let layer = Layer::Balance;
+    let p = balance_params(log)?;
+    let states = log.required::<State>("the balance layer's input")?;
+    let commands = by_k(&log.messages::<Command>()?);
+    let logged = by_k(&log.required::<StepPlan>("the balance layer's output")?);
+    let inputs: Vec<(State, Option<Command>, Option<StepPlan>)> = states
+        .iter()
+        .map(|s| {
+            let k = s.header.k;
+            (*s, commands.get(&k).copied(), logged.get(&k).copied())
+        })
+        .collect();
+    let decode = t0.elapsed();
+    let notes = std::cell::RefCell::new(Vec::new());
+    let mut o = run_passes(layer, passes, decode, inputs.len(), |first| {
+        let balance = Balance::new(p).map_err(|e| anyhow::anyhow!("balance params: {e}"))?;
+        let mut layer = BalanceLayer::new(balance);
+        let mut c = Compare::new("/step_plan");
+        let mut missing = 0;
+        let mut inferred = Inferred::default();
+        for (s, cmd, l) in &inputs {
+            let Some(l) = l else {
+                layer.step(s, cmd.as_ref());
+                missing += 1;
+                continue;
+            };
+            // StepPlan.v is the V the plan was made for: when it is
+            // Command[k]'s, the node had it (no alternative to keep).
+            let same_v = |c: &Command| {
+                c.v.iter()
+                    .zip(&l.v)
+                    .all(|(a, b)| a.to_bits() == b.to_bits())
+            };
+            let before = match cmd {
+                Some(c) if !same_v(c) => Some(layer.clone()),
+                _ => None,
+            };
+            let mut out = layer.step(s, cmd.as_ref());
+            let mut mask = 0;
+            if let Some(mut trial) = before.filter(|_| !c.same(l, &out).unwrap_or(false)) {
+                let o = trial.step(s, None);
+                if c.same(l, &o)? {
+                    (layer, out, mask) = (trial, o, NO_COMMAND);
+                }
+            }
+            inferred.count(mask);
+            c.check(s.header.k, l, &out)?;
+        }
+        if first {
+            *notes.borrow_mut() = inferred.notes();
+        }
+        Ok((vec![c], missing, first))
+    })?;
+    o.notes = notes.into_inner();
+    Ok(o)
+}
+
+/// `--verify motion`: the core re-run over the logged inputs `passes` times; the
+/// first pass is compared with the logged outputs.
+fn verify_motion(log: &Log, passes: u32, t0: Instant) -> anyhow::Result<Outcome> {
+    let layer = Layer::Motion;
+    let p = motion_params(log)?;
+    p.validate()
+        .map_err(|e| anyhow::anyhow!("recorded motion params: {e}"))?;
+    let bp = balance_params(log)?;
+    let hz: f64 = log
+        .meta(meta::RUN, "control_hz")
+        .and_then(|v| v.parse().ok())
+        .filter(|v: &f64| v.is_finite() && *v > 0.0)
+        .context("the log records no valid control_hz: cannot rebuild the motion core")?;
+    let sensors = log.required::<Sensors>("the motion layer's cycle")?;
+    let commands = by_k(&log.messages::<Command>()?);
+    let states = by_k(&log.messages::<State>()?);
+    let plans = by_k(&log.messages::<StepPlan>()?);
+    let targets = by_k(&log.required::<JointTargets>("the motion layer's output")?);
+    let mstates = by_k(&log.required::<MotionState>("the motion layer's output")?);
+    type In = (
+        Sensors,
+        Option<Command>,
+        Option<State>,
+        Option<StepPlan>,
+        Option<(JointTargets, MotionState)>,
+    );
+    let inputs: Vec<In> = sensors
+        .iter()
+        .map(|s| {
+            let k = s.header.k;
+            let out = targets.get(&k).copied().zip(mstates.get(&k).copied());
+            (
+                *s,
+                commands.get(&k).copied(),
+                states.get(&k).copied(),
+                plans.get(&k).copied(),
+                out,
+            )
+        })
+        .collect();
+    let decode = t0.elapsed();
+    let notes = std::cell::RefCell::new(Vec::new());
+    let mut o = run_passes(layer, passes, decode, inputs.len(), |first| {
+        let balance = Balance::new(bp).map_err(|e| anyhow::anyhow!("balance params: {e}"))?;
+        let core = MotionCore::new(p, balance, 1.0 / hz, Robot::builtin());
+        let mut ct = Compare::new("/joint_targets");
+        let mut cm = Compare::new("/motion_state");
+        let mut missing = 0;
+        let mut inferred = Inferred::default();
+        // The states the node may be in (core, latched V): more than
+        // one only after a command change that the node may have
+        // seen a cycle late, until the outputs tell them apart.
+        let mut candidates = vec![(core, [0.0f64; 3])];
+        for (s, cmd, state, plan, logged) in &inputs {
+            let plan = if p.open_loop { None } else { *plan };
+            let input = |mask: u8, v: [f64; 3]| MotionInput {
+                header: s.header,
+                plan: plan.filter(|_| mask & NO_PLAN == 0),
+                measured: state.filter(|_| mask & NO_STATE == 0),
+                v: match cmd {
+                    Some(c) if mask & NO_COMMAND == 0 => c.v,
+                    _ => v,
+                },
+                foot_force: s.foot_force,
+            };
+            let Some((jt, ms)) = logged else {
+                for (core, v) in &mut candidates {
+                    let i = input(0, *v);
+                    core.step(&i);
+                    *v = i.v;
+                }
+                missing += 1;
+                continue;
+            };
+            let present = [
+                (state.is_some(), NO_STATE),
+                (plan.is_some(), NO_PLAN),
+                (cmd.is_some(), NO_COMMAND),
+            ]
+            .into_iter()
+            .filter(|(p, _)| *p)
+            .fold(0, |acc, (_, bit)| acc | bit);
+            let mut next = Vec::new();
+            let mut chosen = None;
+            for (core, v) in &candidates {
+                let changed = cmd.is_some_and(|c| c.v != *v);
+                // When V changes, the node may take it this cycle or
+                // later: keep the first match of each.
+                let (mut with_cmd, mut without_cmd) = (false, false);
+                let masks = std::iter::once(0).chain(MASKS);
+                for m in masks.filter(|m| m & !present == 0) {
+                    let drops_cmd = m & NO_COMMAND != 0;
+                    if drops_cmd && !changed {
+                        continue; // same input as without the flag
+                    }
+                    if (drops_cmd && without_cmd) || (!drops_cmd && with_cmd) {
+                        continue;
+                    }
+                    let mut trial = core.clone();
+                    let i = input(m, *v);
+                    let o = trial.step(&i);
+                    if ct.same(jt, &o.targets)? && cm.same(ms, &o.state)? {
+                        chosen.get_or_insert((o, m));
+                        next.push((trial, i.v));
+                        with_cmd |= !drops_cmd || !changed;
+                        without_cmd |= drops_cmd || !changed;
+                        if with_cmd && without_cmd {
+                            break;
+                        }
+                    }
+                }
+            }
+            // Bounded: the hypotheses of an early take of the new V
+            // come first, the one that has not taken it yet last.
+            if next.len() > MAX_CANDIDATES {
+                let last = next.pop();
+                next.truncate(MAX_CANDIDATES - 1);
+                next.extend(last);
+            }
+            let (out, mask) = match chosen {
+                Some(c) => c,
+                None => {
+                    // No input reproduces the log: report the
+                    // difference with the full input, go on from it.
+                    let (mut core, v) = candidates.swap_remove(0);
+                    let i = input(0, v);
+                    let o = core.step(&i);
+                    next = vec![(core, i.v)];
+                    (o, 0)
+                }
+            };
+            candidates = next;
+            inferred.count(mask);
+            ct.check(s.header.k, jt, &out.targets)?;
+            cm.check(s.header.k, ms, &out.state)?;
+        }
+        if first {
+            *notes.borrow_mut() = inferred.notes();
+        }
+        Ok((vec![ct, cm], missing, first))
+    })?;
+    o.notes = notes.into_inner();
+    Ok(o)
 }
 
 /// Input masks: which of a cycle's logged inputs a node ran without.
