@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 use capstep_interfaces::config::ConfigError;
 
 use super::params::validate_params;
-use super::toml_read::{At, Doc, Tab};
+use capstep_interfaces::config::{describe, At, Table, TomlDoc};
 
 /// How the simulator paces cycles (see DESIGN.md, "One cycle").
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -112,7 +112,7 @@ impl LaunchConfig {
     /// Parses and checks `text`, read from `file` (as named to the user),
     /// with relative paths resolved against `dir`.
     pub fn parse(file: &str, dir: &Path, text: &str) -> Result<Self, ConfigError> {
-        let doc = Doc::parse(file, text)?;
+        let doc = TomlDoc::parse(file, text)?;
         let mut root = doc.root();
         let control = root.positive_f64("control_hz")?;
         let physics = root.positive_f64("physics_hz")?;
@@ -229,7 +229,7 @@ pub fn missing_parent(file: &Path) -> Option<PathBuf> {
     (!parent.is_dir()).then(|| parent.to_owned())
 }
 
-fn err(doc: &Doc<'_>, line: usize, key: &str, message: String) -> ConfigError {
+fn err(doc: &TomlDoc<'_>, line: usize, key: &str, message: String) -> ConfigError {
     ConfigError {
         file: doc.file().to_owned(),
         line,
@@ -241,7 +241,7 @@ fn err(doc: &Doc<'_>, line: usize, key: &str, message: String) -> ConfigError {
 /// The simulator takes `physics_hz / control_hz` physics steps per control
 /// cycle, so the ratio must be a whole number ≥ 1.
 fn check_rates(
-    doc: &Doc<'_>,
+    doc: &TomlDoc<'_>,
     control_hz: f64,
     physics_hz: f64,
     at: Option<&At<f64>>,
@@ -261,7 +261,11 @@ fn check_rates(
     Ok(())
 }
 
-fn process(doc: &Doc<'_>, name: &str, t: &mut Tab<'_, '_>) -> Result<ProcessSpec, ConfigError> {
+fn process(
+    doc: &TomlDoc<'_>,
+    name: &str,
+    t: &mut Table<'_, '_>,
+) -> Result<ProcessSpec, ConfigError> {
     let line = t.line();
     let program = t.str_list("program")?;
     if let Some(At { value, line }) = &program {
@@ -286,10 +290,7 @@ fn process(doc: &Doc<'_>, name: &str, t: &mut Tab<'_, '_>) -> Result<ProcessSpec
                     return Err(doc.error(
                         &e.key_span,
                         e.key,
-                        format!(
-                            "expected a string, found {}",
-                            super::toml_read::describe(other)
-                        ),
+                        format!("expected a string, found {}", describe(other)),
                     ))
                 }
             }
@@ -341,7 +342,7 @@ fn process(doc: &Doc<'_>, name: &str, t: &mut Tab<'_, '_>) -> Result<ProcessSpec
 }
 
 /// `priority = 1..=99` (SCHED_FIFO), `cpus = [0, 1]` (affinity), `mlock = true`.
-fn rt_spec(doc: &Doc<'_>, t: &mut Tab<'_, '_>) -> Result<super::rt::RtSpec, ConfigError> {
+fn rt_spec(doc: &TomlDoc<'_>, t: &mut Table<'_, '_>) -> Result<super::rt::RtSpec, ConfigError> {
     use super::rt::MAX_PRIORITY;
     let priority = match t.u64("priority")? {
         None => None,
@@ -376,7 +377,7 @@ fn rt_spec(doc: &Doc<'_>, t: &mut Tab<'_, '_>) -> Result<super::rt::RtSpec, Conf
                     "cpus",
                     format!(
                         "expected a non-empty array of CPU indices >= 0, found {}",
-                        super::toml_read::describe(v.get_ref())
+                        describe(v.get_ref())
                     ),
                 )
             })?)

@@ -26,7 +26,6 @@ mod run;
 mod status_line;
 mod supervisor;
 mod swap;
-mod toml_read;
 
 #[cfg(test)]
 mod config_tests;

@@ -17,7 +17,7 @@ use serde::Serialize;
 use toml::de::{DeValue, ValueDeserializer};
 use toml::Spanned;
 
-use super::toml_read::Doc;
+use capstep_interfaces::config::TomlDoc;
 
 /// A layer's params struct: serde (with `deny_unknown_fields`) plus the
 /// layer's own range checks. A check's message that starts with
@@ -116,7 +116,7 @@ pub fn validator(name: &str) -> Option<Validator> {
 /// Validates the `params` value of process `name` (its key at `key_span`)
 /// and returns it as JSON.
 pub fn validate_params(
-    doc: &Doc<'_>,
+    doc: &TomlDoc<'_>,
     name: &str,
     value: &Spanned<DeValue<'_>>,
     key_span: &Range<usize>,
@@ -129,7 +129,7 @@ pub fn validate_params(
 
 /// [`validate_params`] with an explicit validator (`None`: unchecked JSON).
 fn validate_with(
-    doc: &Doc<'_>,
+    doc: &TomlDoc<'_>,
     name: &str,
     validator: Option<Validator>,
     value: &Spanned<DeValue<'_>>,
@@ -194,7 +194,7 @@ fn validate_with(
 
 /// The key an error span points at: the span's own text when it is a bare
 /// key, else the key assigned on the span's line.
-fn key_at(doc: &Doc<'_>, span: &Range<usize>) -> String {
+fn key_at(doc: &TomlDoc<'_>, span: &Range<usize>) -> String {
     let text = doc.text();
     let own = text.get(span.clone()).unwrap_or("").trim();
     if !own.is_empty()
@@ -222,9 +222,9 @@ fn key_at(doc: &Doc<'_>, span: &Range<usize>) -> String {
 
 /// A TOML value as JSON (no struct to check against). Non-finite floats
 /// have no JSON form and are rejected.
-fn to_json(doc: &Doc<'_>, v: &Spanned<DeValue<'_>>) -> Result<serde_json::Value, ConfigError> {
+fn to_json(doc: &TomlDoc<'_>, v: &Spanned<DeValue<'_>>) -> Result<serde_json::Value, ConfigError> {
     fn go(
-        doc: &Doc<'_>,
+        doc: &TomlDoc<'_>,
         key: &str,
         v: &Spanned<DeValue<'_>>,
     ) -> Result<serde_json::Value, ConfigError> {
@@ -296,7 +296,7 @@ mod tests {
     }
 
     fn check(text: &str) -> Result<serde_json::Value, ConfigError> {
-        let doc = Doc::parse("l.toml", text)?;
+        let doc = TomlDoc::parse("l.toml", text)?;
         let mut root = doc.root();
         let (v, span) = root.raw("params").expect("params present");
         validate_with(&doc, "demo", Some(validate_as::<Demo>), v, &span)
@@ -330,32 +330,32 @@ mod tests {
 
     #[test]
     fn registered_layers_check_their_params() {
-        let doc = Doc::parse("l.toml", "[params]\nkd = 1.0\nkp = -3.0\n").unwrap();
+        let doc = TomlDoc::parse("l.toml", "[params]\nkd = 1.0\nkp = -3.0\n").unwrap();
         let mut root = doc.root();
         let (v, span) = root.raw("params").unwrap();
         let e = validate_params(&doc, "simulator", v, &span).unwrap_err();
         assert_eq!((e.line, e.key.as_str()), (3, "kp"), "{e}");
-        let doc = Doc::parse("l.toml", "[params]\n\nvelocity_window = 1\n").unwrap();
+        let doc = TomlDoc::parse("l.toml", "[params]\n\nvelocity_window = 1\n").unwrap();
         let mut root = doc.root();
         let (v, span) = root.raw("params").unwrap();
         let e = validate_params(&doc, "estimator", v, &span).unwrap_err();
         assert_eq!((e.line, e.key.as_str()), (3, "velocity_window"), "{e}");
-        let doc = Doc::parse("l.toml", "[params]\nalpha = 0.05\ndelta = 0.01\n").unwrap();
+        let doc = TomlDoc::parse("l.toml", "[params]\nalpha = 0.05\ndelta = 0.01\n").unwrap();
         let mut root = doc.root();
         let (v, span) = root.raw("params").unwrap();
         let e = validate_params(&doc, "balance", v, &span).unwrap_err();
         assert_eq!((e.line, e.key.as_str()), (3, "delta"), "{e}");
-        let doc = Doc::parse("l.toml", "[params]\nxi = 0.5\nstep_hieght = 0.1\n").unwrap();
+        let doc = TomlDoc::parse("l.toml", "[params]\nxi = 0.5\nstep_hieght = 0.1\n").unwrap();
         let mut root = doc.root();
         let (v, span) = root.raw("params").unwrap();
         let e = validate_params(&doc, "motion", v, &span).unwrap_err();
         assert_eq!((e.line, e.key.as_str()), (3, "step_hieght"), "{e}");
-        let doc = Doc::parse("l.toml", "[params]\nxi = 0.5\n").unwrap();
+        let doc = TomlDoc::parse("l.toml", "[params]\nxi = 0.5\n").unwrap();
         let mut root = doc.root();
         let (v, span) = root.raw("params").unwrap();
         let j = validate_params(&doc, "motion", v, &span).unwrap();
         assert_eq!(j, serde_json::json!({"xi": 0.5}));
-        let doc = Doc::parse("l.toml", "[params]\nkp = 300\n\nphysics_hz = 500\n").unwrap();
+        let doc = TomlDoc::parse("l.toml", "[params]\nkp = 300\n\nphysics_hz = 500\n").unwrap();
         let mut root = doc.root();
         let (v, span) = root.raw("params").unwrap();
         let e = validate_params(&doc, "simulator", v, &span).unwrap_err();
@@ -364,7 +364,7 @@ mod tests {
 
     #[test]
     fn unregistered_params_pass_through_as_json() {
-        let doc = Doc::parse(
+        let doc = TomlDoc::parse(
             "l.toml",
             "[params]\na = 1\nb = [1.5, true]\nc = { d = 'x' }\n",
         )
@@ -376,7 +376,7 @@ mod tests {
             j,
             serde_json::json!({"a": 1, "b": [1.5, true], "c": {"d": "x"}})
         );
-        let doc = Doc::parse("l.toml", "[params]\na = 1\nb = nan\n").unwrap();
+        let doc = TomlDoc::parse("l.toml", "[params]\na = 1\nb = nan\n").unwrap();
         let mut root = doc.root();
         let (v, span) = root.raw("params").unwrap();
         let e = validate_params(&doc, "nobody", v, &span).unwrap_err();

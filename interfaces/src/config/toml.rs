@@ -1,56 +1,16 @@
-//! Configuration errors that name file, line and key, and a small reader over
-//! a TOML document that keeps every value's position so that each semantic
-//! check can point at the offending line.
-//!
-//! Used by the scenario files ([`crate::scenario`]) and meant to be reused by
-//! the launcher for `launch.toml`:
-//!
-//! ```
-//! use capstep_interfaces::config::TomlDoc;
-//! let doc = TomlDoc::parse("x.toml", "rate = 100\n").unwrap();
-//! let mut root = doc.root();
-//! let rate = root.f64("rate").unwrap();
-//! root.finish().unwrap();
-//! assert_eq!(rate.map(|r| r.value), Some(100.0));
-//! ```
+//! The one reader over a TOML document (scenario files, launch files): it
+//! keeps every key's position, so each check can name file, line and key in
+//! a [`ConfigError`]. Typed getters mark keys read and [`Table::finish`]
+//! rejects the rest; tables with free-form keys (`[process.<name>]`, `env`)
+//! are iterated with [`Table::entries`], and raw spanned values
+//! ([`Table::raw`]) go to a layer's own params struct for validation.
 
-use std::fmt;
 use std::ops::Range;
 
 use toml::de::{DeTable, DeValue};
 use toml::Spanned;
 
-/// A bad configuration value. Display: `file:line: key 'k': message`.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct ConfigError {
-    /// The file as the user named it.
-    pub file: String,
-    /// 1-based line of the offending key or value; 0 when the file could not
-    /// be read at all.
-    pub line: usize,
-    /// The offending key (its last component), empty when the error concerns
-    /// the whole file.
-    pub key: String,
-    /// What is wrong, and what was expected.
-    pub message: String,
-}
-
-impl fmt::Display for ConfigError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match (self.line, self.key.is_empty()) {
-            (0, true) => write!(f, "{}: {}", self.file, self.message),
-            (0, false) => write!(f, "{}: key '{}': {}", self.file, self.key, self.message),
-            (_, true) => write!(f, "{}:{}: {}", self.file, self.line, self.message),
-            (_, false) => write!(
-                f,
-                "{}:{}: key '{}': {}",
-                self.file, self.line, self.key, self.message
-            ),
-        }
-    }
-}
-
-impl std::error::Error for ConfigError {}
+use super::ConfigError;
 
 /// A value read from the document together with its 1-based line.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -67,8 +27,9 @@ pub struct TomlDoc<'i> {
 }
 
 impl<'i> TomlDoc<'i> {
-    /// Parses `text`; a syntax error names the line and, when the line has the
-    /// form `key = ...`, the key.
+    /// Parses `text`. A syntax error (duplicate tables and keys included)
+    /// names its line and the key on that line: `k` of `k = ...`, or the last
+    /// component of a table header `[a.b.k]`.
     pub fn parse(file: &str, text: &'i str) -> Result<Self, ConfigError> {
         match DeTable::parse(text) {
             Ok(root) => Ok(Self {
@@ -81,9 +42,8 @@ impl<'i> TomlDoc<'i> {
                 let line = line_of(text, start);
                 let key = text
                     .lines()
-                    .nth(line - 1)
-                    .and_then(|l| l.split_once('='))
-                    .map(|(k, _)| k.trim().trim_matches('"').to_owned())
+                    .nth(line.saturating_sub(1))
+                    .map(key_on_line)
                     .unwrap_or_default();
                 Err(ConfigError {
                     file: file.to_owned(),
@@ -98,6 +58,11 @@ impl<'i> TomlDoc<'i> {
     /// The file name given to [`TomlDoc::parse`].
     pub fn file(&self) -> &str {
         &self.file
+    }
+
+    /// The document's text.
+    pub fn text(&self) -> &'i str {
+        self.text
     }
 
     /// The top-level table.
@@ -126,6 +91,20 @@ impl<'i> TomlDoc<'i> {
     }
 }
 
+/// The key a line defines: `k` of `k = v`, `k` of `[a.k]` or `[[a.k]]`.
+fn key_on_line(line: &str) -> String {
+    let l = line.trim();
+    let unquote = |s: &str| s.trim().trim_matches('"').trim_matches('\'').to_owned();
+    if let Some(h) = l.strip_prefix('[') {
+        let h = h.trim_start_matches('[');
+        let h = h.split(']').next().unwrap_or("");
+        return h.rsplit('.').next().map(unquote).unwrap_or_default();
+    }
+    l.split_once('=')
+        .map(|(k, _)| k.rsplit('.').next().map(unquote).unwrap_or_default())
+        .unwrap_or_default()
+}
+
 fn line_of(text: &str, offset: usize) -> usize {
     let end = offset.min(text.len());
     text.as_bytes()[..end]
@@ -145,7 +124,8 @@ pub struct Table<'a, 'i> {
 }
 
 impl<'a, 'i> Table<'a, 'i> {
-    fn get(&mut self, key: &str) -> Option<(&'a Spanned<DeValue<'i>>, Range<usize>)> {
+    /// The raw spanned value of `key` and the span of the key; marks it read.
+    pub fn raw(&mut self, key: &str) -> Option<(&'a Spanned<DeValue<'i>>, Range<usize>)> {
         self.used.push(key.to_owned());
         let table: &'a DeTable<'i> = self.table;
         table
@@ -166,7 +146,7 @@ impl<'a, 'i> Table<'a, 'i> {
 
     /// A number (TOML integer or float) that must be finite.
     pub fn f64(&mut self, key: &str) -> Result<Option<At<f64>>, ConfigError> {
-        let Some((v, kspan)) = self.get(key) else {
+        let Some((v, kspan)) = self.raw(key) else {
             return Ok(None);
         };
         let line = self.doc.line(kspan.start);
@@ -176,7 +156,7 @@ impl<'a, 'i> Table<'a, 'i> {
             None => Err(self.doc.error(
                 &kspan,
                 key,
-                format!("expected a number, found {}", kind(v.get_ref())),
+                format!("expected a number, found {}", describe(v.get_ref())),
             )),
         }
     }
@@ -205,7 +185,7 @@ impl<'a, 'i> Table<'a, 'i> {
         &mut self,
         key: &str,
     ) -> Result<Option<At<[f64; N]>>, ConfigError> {
-        let Some((v, kspan)) = self.get(key) else {
+        let Some((v, kspan)) = self.raw(key) else {
             return Ok(None);
         };
         let bad = || {
@@ -233,7 +213,7 @@ impl<'a, 'i> Table<'a, 'i> {
     /// Any float, NaN and ±∞ included (TOML `nan`, `-nan`, `inf`, `-inf`),
     /// or a string `"NaN:0x<16 hex digits>"` naming a NaN by its bits.
     pub fn any_f64(&mut self, key: &str) -> Result<Option<At<f64>>, ConfigError> {
-        let Some((v, kspan)) = self.get(key) else {
+        let Some((v, kspan)) = self.raw(key) else {
             return Ok(None);
         };
         let line = self.doc.line(kspan.start);
@@ -255,7 +235,7 @@ impl<'a, 'i> Table<'a, 'i> {
                     "expected a float (nan, inf, -inf, a number) or \"NaN:0x<16 hex digits>\" naming a NaN, found {}",
                     match v.get_ref() {
                         DeValue::String(s) => format!("\"{}\"", s.as_ref()),
-                        other => kind(other).to_owned(),
+                        other => describe(other).to_owned(),
                     }
                 ),
             )
@@ -264,7 +244,7 @@ impl<'a, 'i> Table<'a, 'i> {
 
     /// An array of strings.
     pub fn str_array(&mut self, key: &str) -> Result<Option<At<Vec<&'a str>>>, ConfigError> {
-        let Some((v, kspan)) = self.get(key) else {
+        let Some((v, kspan)) = self.raw(key) else {
             return Ok(None);
         };
         let bad = |found: &str| {
@@ -275,13 +255,13 @@ impl<'a, 'i> Table<'a, 'i> {
             )
         };
         let DeValue::Array(items) = v.get_ref() else {
-            return Err(bad(kind(v.get_ref())));
+            return Err(bad(&describe(v.get_ref())));
         };
         let mut out = Vec::with_capacity(items.len());
         for item in items.iter() {
             match item.get_ref() {
                 DeValue::String(s) => out.push(s.as_ref()),
-                other => return Err(bad(&format!("an array holding {}", kind(other)))),
+                other => return Err(bad(&format!("an array holding {}", describe(other)))),
             }
         }
         Ok(Some(At {
@@ -292,7 +272,7 @@ impl<'a, 'i> Table<'a, 'i> {
 
     /// A string.
     pub fn str(&mut self, key: &str) -> Result<Option<At<&'a str>>, ConfigError> {
-        let Some((v, kspan)) = self.get(key) else {
+        let Some((v, kspan)) = self.raw(key) else {
             return Ok(None);
         };
         match v.get_ref() {
@@ -303,14 +283,14 @@ impl<'a, 'i> Table<'a, 'i> {
             other => Err(self.doc.error(
                 &kspan,
                 key,
-                format!("expected a string, found {}", kind(other)),
+                format!("expected a string, found {}", describe(other)),
             )),
         }
     }
 
     /// A boolean.
     pub fn bool(&mut self, key: &str) -> Result<Option<At<bool>>, ConfigError> {
-        let Some((v, kspan)) = self.get(key) else {
+        let Some((v, kspan)) = self.raw(key) else {
             return Ok(None);
         };
         match v.get_ref() {
@@ -321,14 +301,14 @@ impl<'a, 'i> Table<'a, 'i> {
             other => Err(self.doc.error(
                 &kspan,
                 key,
-                format!("expected true or false, found {}", kind(other)),
+                format!("expected true or false, found {}", describe(other)),
             )),
         }
     }
 
     /// A sub-table (`[key]` or `key = { ... }`).
     pub fn table(&mut self, key: &str) -> Result<Option<Table<'a, 'i>>, ConfigError> {
-        let Some((v, kspan)) = self.get(key) else {
+        let Some((v, kspan)) = self.raw(key) else {
             return Ok(None);
         };
         match v.get_ref() {
@@ -341,14 +321,14 @@ impl<'a, 'i> Table<'a, 'i> {
             other => Err(self.doc.error(
                 &kspan,
                 key,
-                format!("expected a table, found {}", kind(other)),
+                format!("expected a table, found {}", describe(other)),
             )),
         }
     }
 
     /// An array of tables (`[[key]]`); empty when the key is absent.
     pub fn tables(&mut self, key: &str) -> Result<Vec<Table<'a, 'i>>, ConfigError> {
-        let Some((v, kspan)) = self.get(key) else {
+        let Some((v, kspan)) = self.raw(key) else {
             return Ok(Vec::new());
         };
         let DeValue::Array(items) = v.get_ref() else {
@@ -357,7 +337,7 @@ impl<'a, 'i> Table<'a, 'i> {
                 key,
                 format!(
                     "expected an array of tables [[{key}]], found {}",
-                    kind(v.get_ref())
+                    describe(v.get_ref())
                 ),
             ));
         };
@@ -378,20 +358,23 @@ impl<'a, 'i> Table<'a, 'i> {
                 other => Err(self.doc.error(
                     &item.span(),
                     key,
-                    format!("expected a table, found {}", kind(other)),
+                    format!("expected a table, found {}", describe(other)),
                 )),
             })
             .collect()
     }
 
-    /// Rejects every key of this table that no getter asked for.
+    /// Rejects every key of this table that no getter asked for, the first
+    /// in file order.
     pub fn finish(self) -> Result<(), ConfigError> {
-        for (k, _) in self.table.iter() {
+        let mut known = self.used.clone();
+        known.sort();
+        known.dedup();
+        let mut keys: Vec<_> = self.table.iter().collect();
+        keys.sort_by_key(|(k, _)| k.span().start);
+        for (k, _) in keys {
             let name: &str = k.get_ref().as_ref();
             if !self.used.iter().any(|u| u == name) {
-                let mut known = self.used.clone();
-                known.sort();
-                known.dedup();
                 return Err(self.doc.error(
                     &k.span(),
                     name,
@@ -401,6 +384,101 @@ impl<'a, 'i> Table<'a, 'i> {
         }
         Ok(())
     }
+
+    /// Every entry, in file order (tables with free-form keys); marks them
+    /// all as read.
+    pub fn entries(&mut self) -> Vec<Entry<'a, 'i>> {
+        let table: &'a DeTable<'i> = self.table;
+        let mut out: Vec<Entry<'a, 'i>> = table
+            .iter()
+            .map(|(k, v)| Entry {
+                key: k.get_ref().as_ref(),
+                key_span: k.span(),
+                value: v,
+            })
+            .collect();
+        out.sort_by_key(|e| e.key_span.start);
+        self.used.extend(out.iter().map(|e| e.key.to_owned()));
+        out
+    }
+
+    /// The sub-table of an [`Entry`].
+    pub fn entry_table(&self, e: &Entry<'a, 'i>) -> Result<Table<'a, 'i>, ConfigError> {
+        match e.value.get_ref() {
+            DeValue::Table(t) => Ok(Table {
+                doc: self.doc,
+                table: t,
+                span: e.key_span.clone(),
+                used: Vec::new(),
+            }),
+            other => Err(self.doc.error(
+                &e.key_span,
+                e.key,
+                format!("expected a table, found {}", describe(other)),
+            )),
+        }
+    }
+
+    fn typed<T>(
+        &mut self,
+        key: &str,
+        expected: &str,
+        f: impl FnOnce(&'a DeValue<'i>) -> Option<T>,
+    ) -> Result<Option<At<T>>, ConfigError> {
+        let Some((v, kspan)) = self.raw(key) else {
+            return Ok(None);
+        };
+        match f(v.get_ref()) {
+            Some(value) => Ok(Some(At {
+                value,
+                line: self.doc.line(kspan.start),
+            })),
+            None => Err(self.doc.error(
+                &kspan,
+                key,
+                format!("expected {expected}, found {}", describe(v.get_ref())),
+            )),
+        }
+    }
+
+    /// A finite number > 0.
+    pub fn positive_f64(&mut self, key: &str) -> Result<Option<At<f64>>, ConfigError> {
+        self.typed(key, "a finite number > 0", |v| {
+            number(v).filter(|x: &f64| x.is_finite() && *x > 0.0)
+        })
+    }
+
+    /// A non-negative integer.
+    pub fn u64(&mut self, key: &str) -> Result<Option<At<u64>>, ConfigError> {
+        self.typed(key, "an integer >= 0", |v| match v {
+            DeValue::Integer(i) => {
+                u64::from_str_radix(&i.as_str().replace('_', ""), i.radix()).ok()
+            }
+            _ => None,
+        })
+    }
+
+    /// A string, or an array of strings (a string becomes a one-element list).
+    pub fn str_list(&mut self, key: &str) -> Result<Option<At<Vec<String>>>, ConfigError> {
+        self.typed(key, "a string or an array of strings", |v| match v {
+            DeValue::String(s) => Some(vec![s.to_string()]),
+            DeValue::Array(items) => items
+                .iter()
+                .map(|i| match i.get_ref() {
+                    DeValue::String(s) => Some(s.to_string()),
+                    _ => None,
+                })
+                .collect(),
+            _ => None,
+        })
+    }
+}
+
+/// One entry of a table with free-form keys ([`Table::entries`]).
+pub struct Entry<'a, 'i> {
+    pub key: &'a str,
+    pub key_span: Range<usize>,
+    pub value: &'a Spanned<DeValue<'i>>,
 }
 
 fn number(v: &DeValue<'_>) -> Option<f64> {
@@ -422,106 +500,15 @@ fn number(v: &DeValue<'_>) -> Option<f64> {
     }
 }
 
-fn kind(v: &DeValue<'_>) -> &'static str {
+/// A short description of a value for error messages.
+pub fn describe(v: &DeValue<'_>) -> String {
     match v {
-        DeValue::String(_) => "a string",
-        DeValue::Integer(_) => "an integer",
-        DeValue::Float(_) => "a float",
-        DeValue::Boolean(_) => "a boolean",
-        DeValue::Datetime(_) => "a datetime",
-        DeValue::Array(_) => "an array",
-        DeValue::Table(_) => "a table",
-    }
-}
-
-/// A layer's parameters from its node's `--params-json` (the launch file's
-/// table, which the launcher validated with file, line and key), or the
-/// layer's defaults without one.
-pub fn params_from_json<T: serde::de::DeserializeOwned + Default>(
-    json: Option<&str>,
-) -> Result<T, serde_json::Error> {
-    json.map_or_else(|| Ok(T::default()), serde_json::from_str)
-}
-
-/// A layer's parameters from the JSON object a log recorded, with the keys
-/// since retired (`retired`) dropped, so that logs written before their
-/// removal still rebuild a core; any other unknown key stays an error.
-pub fn from_recorded_json<T: serde::de::DeserializeOwned>(
-    json: &str,
-    retired: &[&str],
-) -> serde_json::Result<T> {
-    let mut v: serde_json::Value = serde_json::from_str(json)?;
-    if let Some(m) = v.as_object_mut() {
-        m.retain(|k, _| !retired.contains(&k.as_str()));
-    }
-    serde_json::from_value(v)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn display_names_file_line_key() {
-        let e = ConfigError {
-            file: "scenarios/x.toml".into(),
-            line: 7,
-            key: "impulse".into(),
-            message: "expected 3 finite numbers".into(),
-        };
-        assert_eq!(
-            e.to_string(),
-            "scenarios/x.toml:7: key 'impulse': expected 3 finite numbers"
-        );
-    }
-
-    #[test]
-    fn syntax_error_has_line_and_key() {
-        let e = TomlDoc::parse("a.toml", "x = 1\ny = [1, \nz = 3\n")
-            .err()
-            .unwrap();
-        assert_eq!(e.file, "a.toml");
-        assert!(e.line >= 2, "{e}");
-        let e = TomlDoc::parse("a.toml", "x = 1\n\nrate = = 3\n")
-            .err()
-            .unwrap();
-        assert_eq!((e.line, e.key.as_str()), (3, "rate"), "{e}");
-    }
-
-    #[test]
-    fn unknown_key_is_rejected_at_its_line() {
-        let doc = TomlDoc::parse("a.toml", "rate = 1\n\nrat = 2\n").unwrap();
-        let mut root = doc.root();
-        assert_eq!(root.f64("rate").unwrap().unwrap().value, 1.0);
-        let e = root.finish().unwrap_err();
-        assert_eq!((e.line, e.key.as_str()), (3, "rat"));
-    }
-
-    #[test]
-    fn wrong_type_and_non_finite() {
-        let doc = TomlDoc::parse("a.toml", "a = \"x\"\nb = inf\nc = -1\nd = [1, 2]\n").unwrap();
-        let mut root = doc.root();
-        let e = root.f64("a").unwrap_err();
-        assert_eq!((e.line, e.key.as_str()), (1, "a"));
-        let e = root.f64("b").unwrap_err();
-        assert_eq!((e.line, e.key.as_str()), (2, "b"));
-        let e = root.non_negative_f64("c").unwrap_err();
-        assert_eq!((e.line, e.key.as_str()), (3, "c"));
-        let e = root.f64_array::<3>("d").unwrap_err();
-        assert_eq!((e.line, e.key.as_str()), (4, "d"));
-        assert_eq!(e.message, "expected 3 finite numbers");
-    }
-
-    #[test]
-    fn integers_are_numbers() {
-        let doc = TomlDoc::parse("a.toml", "a = 1_000\nb = 0x10\nc = [1, 2.5, -3]\n").unwrap();
-        let mut root = doc.root();
-        assert_eq!(root.f64("a").unwrap().unwrap().value, 1000.0);
-        assert_eq!(root.f64("b").unwrap().unwrap().value, 16.0);
-        assert_eq!(
-            root.f64_array::<3>("c").unwrap().unwrap().value,
-            [1.0, 2.5, -3.0]
-        );
-        root.finish().unwrap();
+        DeValue::String(s) => format!("the string \"{s}\""),
+        DeValue::Integer(i) => format!("the integer {}", i.as_str()),
+        DeValue::Float(f) => format!("the float {}", f.as_str()),
+        DeValue::Boolean(b) => format!("the boolean {b}"),
+        DeValue::Datetime(_) => "a datetime".to_owned(),
+        DeValue::Array(_) => "an array".to_owned(),
+        DeValue::Table(_) => "a table".to_owned(),
     }
 }
