@@ -263,8 +263,8 @@ fn nodes_get_only_the_flags_they_accept() {
     let motion = p.iter().find(|q| q.name == "motion").unwrap();
     assert_eq!(
         motion.summary(),
-        "/x/capstep node motion --instance t1 --control-hz 100 --lockstep --params-json {1 keys} \
-         --balance-params-json {1 keys}"
+        "/x/capstep node motion --instance t1 --control-hz 100 --lockstep --params-json {1 key} \
+         --balance-params-json {1 key}"
     );
     assert!(p.iter().all(|q| q.wait_ready && q.is_node));
     assert!(p

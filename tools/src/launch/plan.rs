@@ -88,7 +88,10 @@ impl Planned {
             let a = a.to_string_lossy();
             s.push(' ');
             match serde_json::from_str::<serde_json::Map<String, serde_json::Value>>(&a) {
-                Ok(m) if a.starts_with('{') => s.push_str(&format!("{{{} keys}}", m.len())),
+                Ok(m) if a.starts_with('{') => {
+                    let keys = if m.len() == 1 { "key" } else { "keys" };
+                    s.push_str(&format!("{{{} {keys}}}", m.len()));
+                }
                 _ => s.push_str(&a),
             }
         }
