@@ -74,8 +74,8 @@ impl Estimator {
     /// An estimator for `robot`; fails with a message naming the bad key.
     pub fn new(robot: Robot, params: Params) -> Result<Self, String> {
         params.validate()?;
-        let h = robot.standing_com_over_left_sole().z;
         let lip = (params.lip_accel_std > 0.0).then(|| {
+            let h = robot.standing_com_over_left_sole().z;
             LipFilter::new(
                 (capstep_model::lip::GRAVITY / h).sqrt(),
                 params.lip_accel_std,
@@ -151,7 +151,7 @@ impl Estimator {
         self.fit.push(t, rel);
         let fit = match &mut self.lip {
             // Valid once the line fit would be, for the same start-up.
-            Some(lip) => Some(lip.update(t, rel)).filter(|_| self.fit.velocity().is_some()),
+            Some(lip) => Some(lip.update(t, rel)).filter(|_| self.fit.ready()),
             None => self.fit.velocity(),
         };
         let v_w = match (self.params.accel_time, fit, self.filtered, dt) {

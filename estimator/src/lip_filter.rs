@@ -131,28 +131,16 @@ mod tests {
 
     #[test]
     fn position_noise_reaches_the_velocity_less_than_through_the_line_fit() {
-        // Standing still with white position noise of 0.3 mm (SplitMix64 +
-        // Box–Muller, seeded): the velocity's RMS through each filter.
-        let mut state = 7u64;
-        let mut uniform = || {
-            state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
-            let mut z = state;
-            z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-            z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-            ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
-        };
+        // Standing still with white position noise of 0.3 mm (the
+        // simulator's seeded sensor-noise generator).
+        let mut rng = capstep_simulator::noise::Rng::new(7);
         let sigma = 3e-4;
         let mut f = LipFilter::new(C, 1.0, sigma);
         let mut fit = VelocityFit::new(5);
         let (mut ss_f, mut ss_fit, mut n) = (0.0, 0.0, 0);
         for k in 0..4000 {
             let t = k as f64 * DT;
-            let (u1, u2) = (uniform().max(1e-300), uniform());
-            let r = (-2.0 * u1.ln()).sqrt();
-            let p = Point2::new(
-                sigma * r * (std::f64::consts::TAU * u2).cos(),
-                sigma * r * (std::f64::consts::TAU * u2).sin(),
-            );
+            let p = Point2::new(sigma * rng.gaussian(), sigma * rng.gaussian());
             let v = f.update(t, p);
             fit.push(t, p);
             if k >= 400 {

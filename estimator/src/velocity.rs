@@ -51,12 +51,17 @@ impl VelocityFit {
         }
     }
 
+    /// Whether there are the two samples a slope needs.
+    pub fn ready(&self) -> bool {
+        self.samples.len() >= 2
+    }
+
     /// The slope of the fit, m/s; `None` with fewer than two samples.
     pub fn velocity(&self) -> Option<Vector2<f64>> {
-        let n = self.samples.len();
-        if n < 2 {
+        if !self.ready() {
             return None;
         }
+        let n = self.samples.len();
         let nf = n as f64;
         let t0 = self.samples[0].0;
         let tm = self.samples.iter().map(|s| s.0 - t0).sum::<f64>() / nf;

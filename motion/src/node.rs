@@ -386,14 +386,7 @@ fn wait_for_logger(
     log_ack: &capstep_interfaces::bus::Subscriber<LogAck>,
     k: u64,
 ) -> anyhow::Result<()> {
-    if log_ack.publisher_count() > 0 {
-        let mut acked = 0;
-        waiter.wait_for_log_ack(
-            log_ack,
-            k,
-            Instant::now() + handover::LOGGER_WAIT,
-            &mut acked,
-        )?;
-    }
+    let deadline = Instant::now() + handover::LOGGER_WAIT;
+    waiter.wait_for_log_ack(log_ack, k, deadline, &mut 0)?;
     Ok(())
 }

@@ -323,7 +323,7 @@ fn wait_for_logger(
     k: u64,
     acked: &mut u64,
 ) -> Result<(), NodeError> {
-    if k < LOG_LAG || ports.log_ack.publisher_count() == 0 {
+    if k < LOG_LAG {
         return Ok(());
     }
     let deadline = Instant::now() + Duration::from_secs(5);

@@ -272,38 +272,18 @@ impl<'a, 'i> Table<'a, 'i> {
 
     /// A string.
     pub fn str(&mut self, key: &str) -> Result<Option<At<&'a str>>, ConfigError> {
-        let Some((v, kspan)) = self.raw(key) else {
-            return Ok(None);
-        };
-        match v.get_ref() {
-            DeValue::String(s) => Ok(Some(At {
-                value: s.as_ref(),
-                line: self.doc.line(kspan.start),
-            })),
-            other => Err(self.doc.error(
-                &kspan,
-                key,
-                format!("expected a string, found {}", describe(other)),
-            )),
-        }
+        self.typed(key, "a string", |v| match v {
+            DeValue::String(s) => Some(s.as_ref()),
+            _ => None,
+        })
     }
 
     /// A boolean.
     pub fn bool(&mut self, key: &str) -> Result<Option<At<bool>>, ConfigError> {
-        let Some((v, kspan)) = self.raw(key) else {
-            return Ok(None);
-        };
-        match v.get_ref() {
-            DeValue::Boolean(b) => Ok(Some(At {
-                value: *b,
-                line: self.doc.line(kspan.start),
-            })),
-            other => Err(self.doc.error(
-                &kspan,
-                key,
-                format!("expected true or false, found {}", describe(other)),
-            )),
-        }
+        self.typed(key, "true or false", |v| match v {
+            DeValue::Boolean(b) => Some(*b),
+            _ => None,
+        })
     }
 
     /// A sub-table (`[key]` or `key = { ... }`).
@@ -311,15 +291,25 @@ impl<'a, 'i> Table<'a, 'i> {
         let Some((v, kspan)) = self.raw(key) else {
             return Ok(None);
         };
+        self.sub_table(v, kspan, key).map(Some)
+    }
+
+    /// `v` as a table whose errors point at `span` (its key).
+    fn sub_table(
+        &self,
+        v: &'a Spanned<DeValue<'i>>,
+        span: Range<usize>,
+        key: &str,
+    ) -> Result<Table<'a, 'i>, ConfigError> {
         match v.get_ref() {
-            DeValue::Table(t) => Ok(Some(Table {
+            DeValue::Table(t) => Ok(Table {
                 doc: self.doc,
                 table: t,
-                span: kspan,
+                span,
                 used: Vec::new(),
-            })),
+            }),
             other => Err(self.doc.error(
-                &kspan,
+                &span,
                 key,
                 format!("expected a table, found {}", describe(other)),
             )),
@@ -404,19 +394,7 @@ impl<'a, 'i> Table<'a, 'i> {
 
     /// The sub-table of an [`Entry`].
     pub fn entry_table(&self, e: &Entry<'a, 'i>) -> Result<Table<'a, 'i>, ConfigError> {
-        match e.value.get_ref() {
-            DeValue::Table(t) => Ok(Table {
-                doc: self.doc,
-                table: t,
-                span: e.key_span.clone(),
-                used: Vec::new(),
-            }),
-            other => Err(self.doc.error(
-                &e.key_span,
-                e.key,
-                format!("expected a table, found {}", describe(other)),
-            )),
-        }
+        self.sub_table(e.value, e.key_span.clone(), e.key)
     }
 
     fn typed<T>(

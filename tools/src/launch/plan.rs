@@ -87,8 +87,11 @@ impl Planned {
         for a in &self.args {
             let a = a.to_string_lossy();
             s.push(' ');
-            match serde_json::from_str::<serde_json::Map<String, serde_json::Value>>(&a) {
-                Ok(m) if a.starts_with('{') => {
+            let object = a.starts_with('{').then(|| {
+                serde_json::from_str::<serde_json::Map<String, serde_json::Value>>(&a).ok()
+            });
+            match object.flatten() {
+                Some(m) => {
                     let keys = if m.len() == 1 { "key" } else { "keys" };
                     s.push_str(&format!("{{{} {keys}}}", m.len()));
                 }
