@@ -3,7 +3,7 @@
 # (scenarios/swap-pushes.toml, extended to 120 s in lockstep, 60 s in
 # realtime, its pushes repeated every 20 s), in lockstep or realtime:
 # falls, missed cycles, and the joint-target jump at each swap against the
-# largest of normal motion (tools/tests/swap_continuity.py, needs the Python
+# largest of normal motion (tools/capstep/tests/swap_continuity.py, needs the Python
 # `mcap` package). Usage: scripts/swap-bench.sh lockstep|realtime [SWAPS]
 set -euo pipefail
 mode=${1:-lockstep}; n=${2:-20}
@@ -40,7 +40,7 @@ python3 - "$out" "$mode" "$ok" <<'PY'
 import json, subprocess, sys
 out, mode, ok = sys.argv[1], sys.argv[2], int(sys.argv[3])
 r = json.load(open(f"{out}/report.json"))
-c = json.loads(subprocess.check_output(["python3", "tools/tests/swap_continuity.py", f"{out}/run.mcap"]))
+c = json.loads(subprocess.check_output(["python3", "tools/capstep/tests/swap_continuity.py", f"{out}/run.mcap"]))
 at = [s["dq"] for s in c["swaps"]]
 print(json.dumps({
     "mode": mode, "swaps_ok": ok, "report_swaps": r["swaps"], "fell": r["fell"],

@@ -1,0 +1,136 @@
+//! Faults during a lockstep walk with pushes: each layer (motion, estimator,
+//! balance) is killed with SIGKILL in turn; the launcher reports which one
+//! and how it died, restarts it (restart = "on-failure"), the run goes on to
+//! its end without hanging or missing a cycle, the report lists every
+//! restart, and the log marks each gap with the launcher's events.
+
+mod common;
+
+use std::process::Command;
+use std::time::{Duration, Instant};
+
+use serde_json::Value;
+
+use common::EXE;
+
+fn status(inst: &str) -> Option<Value> {
+    let o = Command::new(EXE)
+        .args(["status", "--instance", inst, "--json"])
+        .output()
+        .ok()?;
+    o.status
+        .success()
+        .then(|| serde_json::from_slice(&o.stdout).ok())
+        .flatten()
+}
+
+/// The current process `name` of the run: (pid, restarts).
+fn current(s: &Value, name: &str) -> (u64, u64) {
+    s["processes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|p| p["name"] == name && p["current"] == true)
+        .map(|p| (p["pid"].as_u64().unwrap(), p["restarts"].as_u64().unwrap()))
+        .unwrap_or_else(|| panic!("no current {name}: {s}"))
+}
+
+/// Waits until `ok(status)` holds.
+fn wait(inst: &str, what: &str, ok: impl Fn(&Value) -> bool) -> Value {
+    let t0 = Instant::now();
+    loop {
+        if let Some(s) = status(inst).filter(|s| ok(s)) {
+            return s;
+        }
+        assert!(t0.elapsed() < Duration::from_secs(60), "{what}");
+        std::thread::sleep(Duration::from_millis(30));
+    }
+}
+
+#[test]
+fn each_layer_killed_in_turn_is_restarted_and_the_run_goes_on() {
+    let d = common::dir("faults");
+    let inst = format!("faults-{}", std::process::id());
+    let log = d.join("run.mcap");
+    let rep = d.join("report.json");
+    let scenario = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../scenarios/swap-pushes.toml"
+    );
+    // The shipped launch file: it restarts the three layers on failure.
+    let launch_file = concat!(env!("CARGO_MANIFEST_DIR"), "/../../launch.toml");
+    let launcher = common::spawn_lockstep_launch(
+        Some(std::path::Path::new(launch_file)),
+        &inst,
+        scenario,
+        &log,
+        &rep,
+    );
+    let mut killed = Vec::new();
+    let mut k = common::cycles_in(2.0);
+    for layer in ["motion", "estimator", "balance"] {
+        let s = wait(&inst, "the run goes on", |s| {
+            s["sim"]["k"].as_u64() >= Some(k)
+        });
+        let (pid, _) = current(&s, layer);
+        nix::sys::signal::kill(
+            nix::unistd::Pid::from_raw(pid as i32),
+            nix::sys::signal::Signal::SIGKILL,
+        )
+        .unwrap();
+        killed.push(pid);
+        let s = wait(&inst, "restarted", |s| current(s, layer).1 == 1);
+        assert_ne!(current(&s, layer).0, pid);
+        k = s["sim"]["k"].as_u64().unwrap() + common::cycles_in(1.5);
+        assert!(k < common::cycles_in(19.0), "the run ended too soon: {s}");
+    }
+    let out = launcher.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    // The launcher names the layer and how it died.
+    for (layer, pid) in ["motion", "estimator", "balance"].iter().zip(&killed) {
+        let said = format!("{layer} (pid {pid}) died at sim time");
+        let line = err.lines().find(|l| l.contains(&said)).expect(&said);
+        assert!(line.contains("killed by signal 9 (SIGKILL)"), "{line}");
+    }
+    let r: Value = serde_json::from_str(&std::fs::read_to_string(&rep).unwrap()).unwrap();
+    assert_eq!(r["outcome"], "completed", "{err}");
+    // Lockstep: the simulator waited for the restarted motion layer; no
+    // cycle went without targets.
+    let n = common::cycles_in(20.0);
+    assert_eq!(r["cycles"], n);
+    assert_eq!(r["missed_deadlines"], 0);
+    assert_eq!(r["latency_us"]["samples"], n, "{r}");
+    // A restarted motion layer takes over from the last MotionState: the
+    // robot keeps walking through its restart.
+    let restarts = r["restarts"].as_array().unwrap();
+    let names: Vec<_> = restarts
+        .iter()
+        .map(|x| x["process"].as_str().unwrap())
+        .collect();
+    assert_eq!(names, ["motion", "estimator", "balance"], "{r}");
+    for (x, pid) in restarts.iter().zip(&killed) {
+        assert_eq!(x["cause"], "killed by signal 9 (SIGKILL)");
+        assert_eq!(x["old_pid"].as_u64(), Some(*pid));
+        assert!(x["new_pid"].as_u64() > Some(0));
+        assert!(x["at"].as_f64().unwrap() >= 2.0, "{x}");
+    }
+    assert_eq!(r["fell"], false, "fell after a restart: {r}");
+    for x in restarts {
+        let down = x["downtime_s"].as_f64().unwrap();
+        assert!(down > 0.0 && down < 1.0, "{x}");
+    }
+    // The log kept recording through the restarts, and marks each gap with
+    // the launcher's events: EXITED (1) then RESTARTED (2), per layer.
+    assert!(r["log"]["cycles"].as_u64() == Some(n + 1), "{r}");
+    let c = common::continuity(&log);
+    assert_eq!(c["gaps"], serde_json::json!([]), "{c}");
+    assert_eq!(c["duplicates"], serde_json::json!([]), "{c}");
+    let ev: Vec<_> = c["events"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|e| (e["kind"].as_u64().unwrap(), e["signal"].as_i64().unwrap()))
+        .collect();
+    assert_eq!(ev, [(1, 9), (2, 0), (1, 9), (2, 0), (1, 9), (2, 0)], "{c}");
+    let _ = std::fs::remove_dir_all(&d);
+}
