@@ -34,9 +34,12 @@
 //! # Ok(())
 //! # }
 //! ```
+//!
+//! [`node::run`] is this loop for a [`node::Task`].
 
 mod error;
 mod name;
+pub mod node;
 mod port;
 pub mod probe;
 mod stop;

@@ -1,0 +1,88 @@
+//! The cycle loop of a layer process, in the shape of copper-rs's task
+//! lifecycle (new, start, process, stop): the caller builds the [`Task`]
+//! (new); [`run`] opens its ports (start), waits for the input of each cycle
+//! k, hands it to [`Task::process`] and publishes the output, and calls
+//! [`Task::stop`] once a stop is requested (SIGINT/SIGTERM).
+//!
+//! ```no_run
+//! use capstep_interfaces::bus::node::{self, Task};
+//! use capstep_interfaces::bus::{Bus, BusError, InstanceName};
+//! use capstep_interfaces::{Sensors, State};
+//!
+//! struct Echo;
+//! impl Task for Echo {
+//!     type Input = Sensors;
+//!     type Output = State;
+//!     type Ports = ();
+//!     fn start(&mut self, _: &Bus) -> Result<(), BusError> {
+//!         Ok(())
+//!     }
+//!     fn ready(&self, _: &Bus) {}
+//!     fn process(&mut self, _: &(), s: &Sensors) -> State {
+//!         State { header: s.header, ..State::default() }
+//!     }
+//! }
+//!
+//! # fn main() -> Result<(), BusError> {
+//! let bus = Bus::open(&InstanceName::default(), "estimator")?;
+//! node::run(&bus, &mut Echo)
+//! # }
+//! ```
+
+use std::time::Duration;
+
+use super::{stop, Bus, BusError, Subscriber, Waiter};
+use crate::messages::Message;
+
+/// How often a wait for the next input re-checks for a stop request.
+pub const RECHECK: Duration = Duration::from_secs(1);
+
+/// One layer in a process: the input of cycle k in, its output out.
+pub trait Task {
+    /// The message that starts cycle k: [`run`] waits for it.
+    type Input: Message;
+    /// The message of cycle k that [`run`] publishes.
+    type Output: Message;
+    /// The task's other ports (e.g. polled subscribers), from [`Task::start`].
+    type Ports;
+
+    /// Opens the other ports: after the input's subscriber, before the
+    /// output's publisher.
+    fn start(&mut self, bus: &Bus) -> Result<Self::Ports, BusError>;
+    /// Every port is open: logs the `ready` line the launcher waits for.
+    fn ready(&self, bus: &Bus);
+    /// Cycle k: the output for the input.
+    fn process(&mut self, ports: &Self::Ports, input: &Self::Input) -> Self::Output;
+    /// The loop has ended on a stop request.
+    fn stop(&mut self, _ports: &Self::Ports) {}
+}
+
+/// Runs `task` on `bus` until a stop is requested: every input received is
+/// processed and its output published, in order.
+pub fn run<T: Task>(bus: &Bus, task: &mut T) -> Result<(), BusError> {
+    let input = bus.subscriber::<T::Input>()?;
+    let ports = task.start(bus)?;
+    let output = bus.publisher::<T::Output>()?;
+    let ws = bus.waitset()?;
+    let waiter = ws.waiter(&[&input])?;
+    task.ready(bus);
+    while let Some(msg) = next_input(&waiter, &input)? {
+        output.publish(&task.process(&ports, &msg))?;
+    }
+    task.stop(&ports);
+    Ok(())
+}
+
+/// Waits for the next message on `input` (attached to `waiter`), checking
+/// for a stop request at least every [`RECHECK`]; `None` once one is.
+pub fn next_input<T: Message>(
+    waiter: &Waiter<'_>,
+    input: &Subscriber<T>,
+) -> Result<Option<T>, BusError> {
+    while !stop::requested() {
+        if let Some(m) = waiter.recv(input, RECHECK)? {
+            return Ok(Some(m));
+        }
+    }
+    Ok(None)
+}
