@@ -1,16 +1,15 @@
 //! `capstep node balance`: the process shell around [`BalanceLayer`]. Each
 //! cycle it waits for State[k], takes Command[k], and publishes StepPlan[k].
 
-use std::time::Duration;
-
 use anyhow::{anyhow, Context};
-use capstep_interfaces::bus::{Bus, InstanceName, DEFAULT_INSTANCE};
+use capstep_interfaces::bus::node::{self, Task};
+use capstep_interfaces::bus::{Bus, BusError, InstanceName, Subscriber, DEFAULT_INSTANCE};
 use capstep_interfaces::config::params_from_json;
 use capstep_interfaces::messages::{Command, State, StepPlan};
 
 use crate::controller::Balance;
 use crate::layer::BalanceLayer;
-use crate::params::Params;
+use crate::params::{Law, Params};
 
 /// Command line of `capstep node balance`.
 #[derive(Debug, Clone, clap::Args)]
@@ -27,22 +26,44 @@ pub struct Args {
 pub fn run(args: Args) -> anyhow::Result<()> {
     let params: Params = params_from_json(args.params_json.as_deref()).context("--params-json")?;
     let balance = Balance::new(params).map_err(|e| anyhow!("balance params: {e}"))?;
-    let mut layer = BalanceLayer::new(balance);
+    let layer = BalanceLayer::new(balance);
     let bus = Bus::open(&InstanceName::new(&args.instance)?, "balance")?;
-    let state = bus.subscriber::<State>()?;
-    let command = bus.polled_subscriber::<Command>()?; // read with each State
-    let plan = bus.publisher::<StepPlan>()?;
-    let ws = bus.waitset()?;
-    let waiter = ws.waiter(&[&state])?;
-    tracing::info!(instance = %args.instance, law = ?params.law, "balance ready");
-    while !bus.should_stop() {
-        let Some(s) = waiter.recv(&state, Duration::from_secs(1))? else {
-            continue;
-        };
+    node::run(
+        &bus,
+        &mut Node {
+            layer,
+            law: params.law,
+        },
+    )?;
+    Ok(())
+}
+
+/// The balance layer on the bus.
+struct Node {
+    layer: BalanceLayer,
+    /// For the `ready` line.
+    law: Law,
+}
+
+impl Task for Node {
+    type Input = State;
+    type Output = StepPlan;
+    /// Command, read with each State.
+    type Ports = Subscriber<Command>;
+
+    fn start(&mut self, bus: &Bus) -> Result<Self::Ports, BusError> {
+        bus.polled_subscriber::<Command>()
+    }
+
+    fn ready(&self, bus: &Bus) {
+        tracing::info!(instance = %bus.instance(), law = ?self.law, "balance ready");
+    }
+
+    fn process(&mut self, command: &Self::Ports, s: &State) -> StepPlan {
         let cmd = command.take_cycle(s.header.k).ok().flatten();
-        let before = layer.nonfinite_inputs();
-        plan.publish(&layer.step(&s, cmd.as_ref()))?;
-        let n = layer.nonfinite_inputs();
+        let before = self.layer.nonfinite_inputs();
+        let plan = self.layer.step(s, cmd.as_ref());
+        let n = self.layer.nonfinite_inputs();
         if n > before && n.is_power_of_two() {
             tracing::warn!(
                 k = s.header.k,
@@ -50,6 +71,6 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 "NaN or infinite input: holding the last plan (or V)"
             );
         }
+        plan
     }
-    Ok(())
 }

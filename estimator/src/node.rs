@@ -1,10 +1,9 @@
 //! `capstep node estimator`: the process shell around [`Estimator`]. Each
 //! cycle it waits for Sensors[k] and publishes State[k].
 
-use std::time::Duration;
-
 use anyhow::{anyhow, Context};
-use capstep_interfaces::bus::{Bus, InstanceName, DEFAULT_INSTANCE};
+use capstep_interfaces::bus::node::{self, Task};
+use capstep_interfaces::bus::{Bus, BusError, InstanceName, DEFAULT_INSTANCE};
 use capstep_interfaces::config::params_from_json;
 use capstep_interfaces::messages::{Sensors, State};
 use capstep_model::robot::Robot;
@@ -28,18 +27,27 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let mut estimator =
         Estimator::new(Robot::builtin(), params).map_err(|e| anyhow!("estimator params: {e}"))?;
     let bus = Bus::open(&InstanceName::new(&args.instance)?, "estimator")?;
-    let sensors = bus.subscriber::<Sensors>()?;
-    let state = bus.publisher::<State>()?;
-    let ws = bus.waitset()?;
-    let waiter = ws.waiter(&[&sensors])?;
-    tracing::info!(instance = %args.instance, "estimator ready");
-    while !bus.should_stop() {
-        let Some(s) = waiter.recv(&sensors, Duration::from_secs(1))? else {
-            continue;
-        };
-        let before = estimator.rejected_inputs();
-        let out = estimator.step(&s);
-        let held = estimator.rejected_inputs();
+    node::run(&bus, &mut estimator)?;
+    Ok(())
+}
+
+impl Task for Estimator {
+    type Input = Sensors;
+    type Output = State;
+    type Ports = ();
+
+    fn start(&mut self, _: &Bus) -> Result<(), BusError> {
+        Ok(())
+    }
+
+    fn ready(&self, bus: &Bus) {
+        tracing::info!(instance = %bus.instance(), "estimator ready");
+    }
+
+    fn process(&mut self, _: &(), s: &Sensors) -> State {
+        let before = self.rejected_inputs();
+        let out = self.step(s);
+        let held = self.rejected_inputs();
         if held > before && held.is_power_of_two() {
             tracing::warn!(
                 k = s.header.k,
@@ -47,7 +55,6 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 "invalid sensors (NaN, ±∞, bad attitude or time): holding the last state"
             );
         }
-        state.publish(&out)?;
+        out
     }
-    Ok(())
 }
