@@ -1,7 +1,7 @@
 //! `capstep node motion`: the process shell around [`MotionCore`]. Each cycle
 //! it waits for Sensors[k] (which starts cycle k), takes Command[k], State[k]
-//! and StepPlan[k], steps the core, and publishes JointTargets[k] and
-//! MotionState[k]. A StepPlan that misses its deadline (balance missing or
+//! and StepPlan[k], steps the core, and publishes MotionState[k] and
+//! JointTargets[k]. A StepPlan that misses its deadline (balance missing or
 //! late) is replaced by the in-process balance law: the paper's inner loop.
 //! Without an estimator or a balance process on the bus (one died and is
 //! being restarted) it does not wait for the plan at all.
@@ -10,13 +10,26 @@
 //! successor (see [`crate::handover`]); `--takeover-state JSON` restarts
 //! from the last MotionState of a motion process that died, stepping the
 //! cycles it missed in the inner loop first.
+//!
+//! What the process does with a cycle's output is its [`Mode`]:
+//!
+//! ```text
+//! Normal ──READY──▶ HandingOver ──ACTIVE at K──▶ exit
+//!   ▲                   │
+//!   └───successor gone──┘
+//! Shadowing ──ACCEPT, at K──▶ Normal        (--takeover)
+//! ```
 
+use std::ops::ControlFlow;
 use std::time::{Duration, Instant};
 
 use anyhow::{bail, Context};
 use capstep_balance::controller::Balance;
 use capstep_balance::params::Params as BalanceParams;
-use capstep_interfaces::bus::{Bus, InstanceName, Wake, DEFAULT_INSTANCE};
+use capstep_interfaces::bus::node::next_input;
+use capstep_interfaces::bus::{
+    Bus, BusError, InstanceName, Publisher, Subscriber, Waiter, Wake, DEFAULT_INSTANCE,
+};
 use capstep_interfaces::config::params_from_json;
 use capstep_interfaces::messages::{
     Command, Handover, JointTargets, LogAck, MotionState, Sensors, State, StepPlan, HANDOVER_ABORT,
@@ -25,7 +38,7 @@ use capstep_interfaces::messages::{
 use capstep_model::robot::Robot;
 
 use crate::handover::{self, Answer, Release, Shadow, Successor};
-use crate::{MotionCore, MotionInput, MotionParams};
+use crate::{MotionCore, MotionInput, MotionOutput, MotionParams};
 
 /// Most missed cycles a restarted process steps through to catch up.
 const MAX_CATCH_UP: u64 = 200;
@@ -72,6 +85,54 @@ pub struct Args {
 
 /// Runs the motion process until stopped (SIGINT/SIGTERM).
 pub fn run(args: Args) -> anyhow::Result<()> {
+    let (params, balance) = check(&args)?;
+    let dt = 1.0 / args.control_hz;
+    let instance = InstanceName::new(&args.instance)?;
+    let bus = Bus::open(&instance, "motion")?;
+    let ports = Ports::open(&bus)?;
+    let Start {
+        core,
+        from,
+        running,
+    } = start(&args, &bus, params, balance, dt)?;
+    let generation = core.generation();
+    // The wait sets outlive every waiter: one for Handover, one for the
+    // running process's MotionState (shadowing), one for Sensors and StepPlan.
+    let (hws, rws, ws) = (bus.waitset()?, bus.waitset()?, bus.waitset()?);
+    let handover_waiter = hws.waiter(&[&ports.handover_sub])?;
+    let mode = match &running {
+        Some(running) => Mode::Shadowing(Shadowing {
+            shadow: Shadow::default(),
+            running,
+            waiter: rws.waiter(&[&running.state])?,
+        }),
+        None => Mode::Normal,
+    };
+    let mut motion = Motion {
+        ports: &ports,
+        waiter: ws.waiter(&[&ports.sensors, &ports.plan])?,
+        handover_waiter,
+        core,
+        generation,
+        open_loop: params.open_loop,
+        plan_wait: Duration::from_secs_f64(if args.realtime {
+            dt * args.plan_deadline
+        } else {
+            args.lockstep_timeout
+        }),
+        v: [0.0; 3],
+        late_plans: 0,
+        nonfinite: 0,
+        last_k: from,
+        restarted_from: args.takeover_state.as_ref().and(from),
+    };
+    tracing::info!(instance = %instance.as_str(), open_loop = params.open_loop, generation, "motion ready");
+    motion.run(mode)
+}
+
+/// The flags and parameters, checked: the motion parameters and the
+/// in-process balance law.
+fn check(args: &Args) -> anyhow::Result<(MotionParams, Balance)> {
     if !(args.control_hz.is_finite() && args.control_hz > 0.0) {
         bail!(
             "--control-hz must be a finite number > 0, got {}",
@@ -93,297 +154,477 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         params_from_json(args.balance_params_json.as_deref()).context("--balance-params-json")?;
     let balance =
         Balance::new(balance_params).map_err(|e| anyhow::anyhow!("balance params: {e}"))?;
-    let dt = 1.0 / args.control_hz;
-    let instance = InstanceName::new(&args.instance)?;
-    let bus = Bus::open(&instance, "motion")?;
-    let sensors = bus.subscriber::<Sensors>()?;
-    // Polled, never waited on: their publishers need not wake this process.
-    let command = bus.polled_subscriber::<Command>()?;
-    let state = bus.polled_subscriber::<State>()?;
-    let plan = bus.subscriber::<StepPlan>()?;
-    let targets_pub = bus.publisher::<JointTargets>()?;
-    let state_pub = bus.publisher::<MotionState>()?;
-    let robot = Robot::builtin();
+    Ok((params, balance))
+}
 
-    let handover_sub = bus.subscriber::<Handover>()?;
-    let handover_pub = bus.publisher::<Handover>()?;
-    let log_ack = bus.polled_subscriber::<LogAck>()?;
-    // A successor compares itself with the running process's outputs.
-    let mut running_ports = None;
-    let mut catch_up_from = None;
-    let mut core = if let Some(json) = &args.takeover_state {
+/// The motion process's own ports.
+struct Ports {
+    sensors: Subscriber<Sensors>,
+    // Polled, never waited on: their publishers need not wake this process.
+    command: Subscriber<Command>,
+    state: Subscriber<State>,
+    plan: Subscriber<StepPlan>,
+    targets_pub: Publisher<JointTargets>,
+    state_pub: Publisher<MotionState>,
+    handover_sub: Subscriber<Handover>,
+    handover_pub: Publisher<Handover>,
+    log_ack: Subscriber<LogAck>,
+}
+
+impl Ports {
+    fn open(bus: &Bus) -> Result<Self, BusError> {
+        Ok(Self {
+            sensors: bus.subscriber()?,
+            command: bus.polled_subscriber()?,
+            state: bus.polled_subscriber()?,
+            plan: bus.subscriber()?,
+            targets_pub: bus.publisher()?,
+            state_pub: bus.publisher()?,
+            handover_sub: bus.subscriber()?,
+            handover_pub: bus.publisher()?,
+            log_ack: bus.polled_subscriber()?,
+        })
+    }
+}
+
+/// The running process's outputs, which a successor compares itself with.
+struct Running {
+    state: Subscriber<MotionState>,
+    targets: Subscriber<JointTargets>,
+}
+
+impl Running {
+    /// Subscribes to the running process's outputs and reads its last
+    /// MotionState (published within 2 s).
+    fn join(bus: &Bus) -> anyhow::Result<(Self, MotionState)> {
+        let state = bus.subscriber::<MotionState>()?;
+        let targets = bus.subscriber::<JointTargets>()?;
+        let s = {
+            let ws = bus.waitset()?;
+            let waiter = ws.waiter(&[&state])?;
+            let s = waiter
+                .recv(&state, Duration::from_secs(2))?
+                .context("--takeover: no MotionState published within 2 s")?;
+            state.latest()?.unwrap_or(s)
+        };
+        Ok((Self { state, targets }, s))
+    }
+}
+
+/// The core a process starts with.
+struct Start {
+    core: MotionCore,
+    /// The cycle of the MotionState it starts from, if any.
+    from: Option<u64>,
+    /// `--takeover`: the running process's outputs.
+    running: Option<Running>,
+}
+
+/// The standing pose, or `--takeover-state`, or the running process's
+/// MotionState (`--takeover`).
+fn start(
+    args: &Args,
+    bus: &Bus,
+    params: MotionParams,
+    balance: Balance,
+    dt: f64,
+) -> anyhow::Result<Start> {
+    let robot = Robot::builtin();
+    let (s, running) = if let Some(json) = &args.takeover_state {
         let s: MotionState = serde_json::from_str(json).context("--takeover-state")?;
         tracing::info!(
             k = s.header.k,
             generation = s.generation + 1,
             "restarting from the last MotionState"
         );
-        catch_up_from = Some(s.header.k);
-        MotionCore::from_state(params, balance, dt, robot, &s)
+        (s, None)
     } else if args.takeover {
-        let last = bus.subscriber::<MotionState>()?;
-        let running_targets = bus.subscriber::<JointTargets>()?;
-        let s = {
-            let ws = bus.waitset()?;
-            let waiter = ws.waiter(&[&last])?;
-            let s = waiter
-                .recv(&last, Duration::from_secs(2))?
-                .context("--takeover: no MotionState published within 2 s")?;
-            last.latest()?.unwrap_or(s)
-        };
+        let (running, s) = Running::join(bus)?;
         tracing::info!(
             k = s.header.k,
             generation = s.generation + 1,
             "shadowing the running motion process"
         );
-        catch_up_from = Some(s.header.k);
-        running_ports = Some((last, running_targets));
-        MotionCore::from_state(params, balance, dt, robot, &s)
+        (s, Some(running))
     } else {
-        MotionCore::new(params, balance, dt, robot)
+        return Ok(Start {
+            core: MotionCore::new(params, balance, dt, robot),
+            from: None,
+            running: None,
+        });
     };
-    let generation = core.generation();
-    let mut shadow = running_ports.as_ref().map(|_| Shadow::default());
-    let mut release: Option<Release> = None;
-    let hws = bus.waitset()?;
-    let handover_waiter = hws.waiter(&[&handover_sub])?;
-    // While shadowing: woken by the running process's MotionState.
-    let rws = bus.waitset()?;
-    let running_waiter = match &running_ports {
-        Some((ms, _)) => Some(rws.waiter(&[ms])?),
-        None => None,
-    };
+    Ok(Start {
+        core: MotionCore::from_state(params, balance, dt, robot, &s),
+        from: Some(s.header.k),
+        running,
+    })
+}
 
-    let ws = bus.waitset()?;
-    let waiter = ws.waiter(&[&sensors, &plan])?;
-    let plan_wait = Duration::from_secs_f64(if args.realtime {
-        dt * args.plan_deadline
-    } else {
-        args.lockstep_timeout
-    });
-    let mut v = [0.0; 3];
-    let mut late_plans = 0u64;
-    let mut nonfinite = 0u64;
-    let mut last_k = catch_up_from;
-    tracing::info!(instance = %instance.as_str(), open_loop = params.open_loop, generation, "motion ready");
-    while !bus.should_stop() {
-        let Some(s) = waiter.recv(&sensors, Duration::from_secs(1))? else {
-            continue;
-        };
+/// What the process does with a cycle's output. Whether the cycle had its
+/// StepPlan or ran the inner loop is decided per cycle, in every mode.
+enum Mode<'a> {
+    /// Publishes every cycle; a successor's READY is answered with ACCEPT
+    /// (→ HandingOver).
+    Normal,
+    /// Publishes through cycle K − 1 of the accepted successor; at K waits
+    /// for its ACTIVE and exits, or resumes (→ Normal) if it is gone.
+    HandingOver(Release),
+    /// A successor (`--takeover`): steps without publishing, in step with
+    /// the running process, until it takes over at K (→ Normal).
+    Shadowing(Shadowing<'a>),
+}
+
+/// After a cycle: the mode of the next one, or the end of the process.
+type Next<'a> = ControlFlow<(), Mode<'a>>;
+
+/// A successor's shadowing: its tally and the running process's outputs.
+struct Shadowing<'a> {
+    shadow: Shadow,
+    running: &'a Running,
+    /// Woken by the running process's MotionState.
+    waiter: Waiter<'a>,
+}
+
+impl Shadowing<'_> {
+    /// The running process's MotionState[k] and JointTargets[k], waited for
+    /// at most `wait` (at least 20 ms).
+    fn running_outputs(
+        &self,
+        k: u64,
+        wait: Duration,
+    ) -> Result<(Option<MotionState>, Option<JointTargets>), BusError> {
+        let mut ms = None;
+        let mut jt = None;
+        self.waiter
+            .wait_until(Instant::now() + wait.max(Duration::from_millis(20)), || {
+                if ms.is_none() {
+                    ms = self.running.state.take_cycle(k).unwrap_or(None);
+                }
+                if jt.is_none() {
+                    jt = self.running.targets.take_cycle(k).unwrap_or(None);
+                }
+                Ok(ms.is_some() && jt.is_some())
+            })?;
+        Ok((ms, jt))
+    }
+}
+
+/// The motion process: its core and what it keeps between cycles.
+struct Motion<'a> {
+    ports: &'a Ports,
+    /// Woken by Sensors and StepPlan.
+    waiter: Waiter<'a>,
+    /// Woken by Handover.
+    handover_waiter: Waiter<'a>,
+    core: MotionCore,
+    generation: u64,
+    open_loop: bool,
+    /// Longest wait for StepPlan[k].
+    plan_wait: Duration,
+    /// The velocity command in force.
+    v: [f64; 3],
+    late_plans: u64,
+    nonfinite: u64,
+    /// The last cycle handled (or started from).
+    last_k: Option<u64>,
+    /// `--takeover-state`: the cycle of that MotionState.
+    restarted_from: Option<u64>,
+}
+
+impl<'a> Motion<'a> {
+    /// Runs cycles until a stop request or the end of a handover.
+    fn run(&mut self, mut mode: Mode<'a>) -> anyhow::Result<()> {
+        while let Some(s) = next_input(&self.waiter, &self.ports.sensors)? {
+            match self.cycle(mode, &s)? {
+                ControlFlow::Continue(next) => mode = next,
+                ControlFlow::Break(()) => break,
+            }
+        }
+        Ok(())
+    }
+
+    /// Cycle k: its inputs, the core's step, then what `mode` does with the
+    /// output.
+    fn cycle(&mut self, mode: Mode<'a>, s: &Sensors) -> anyhow::Result<Next<'a>> {
         let k = s.header.k;
         // History and a successor's start can repeat a cycle already handled.
-        if last_k.is_some_and(|l| k <= l) {
-            continue;
+        if self.last_k.is_some_and(|l| k <= l) {
+            return Ok(ControlFlow::Continue(mode));
         }
-        if let Some(c) = command.take_cycle(k).ok().flatten() {
-            v = c.v;
+        let Some(input) = self.inputs(s)? else {
+            return Ok(ControlFlow::Break(()));
+        };
+        if !matches!(mode, Mode::Shadowing(_)) {
+            self.catch_up(s);
+        }
+        self.last_k = Some(k);
+        let out = self.step(&input);
+        match mode {
+            Mode::Normal => self.normal(k, &out),
+            Mode::HandingOver(r) => self.handing_over(r, k, &out),
+            Mode::Shadowing(sh) => self.shadowing(sh, k, &out),
+        }
+    }
+
+    /// Cycle k's inputs: the velocity command, StepPlan[k] if it comes in
+    /// time, and State[k]. `None` on a stop request.
+    fn inputs(&mut self, s: &Sensors) -> anyhow::Result<Option<MotionInput>> {
+        let k = s.header.k;
+        if let Some(c) = self.ports.command.take_cycle(k).ok().flatten() {
+            self.v = c.v;
         }
         // The first cycle after a restart: its plan (if any) was published
         // before this process subscribed and will not come again.
-        let first_after_restart = args.takeover_state.is_some() && last_k == catch_up_from;
-        let step_plan = if params.open_loop {
+        let first_after_restart =
+            self.restarted_from.is_some() && self.last_k == self.restarted_from;
+        let plan = if self.open_loop {
             None
         } else {
-            let mut got = None;
             let deadline = Instant::now()
                 + if first_after_restart {
                     Duration::ZERO
                 } else {
-                    plan_wait
+                    self.plan_wait
                 };
-            let wake = loop {
-                // Re-check the publishers every 10 ms: one that dies does
-                // not notify.
-                let slice = deadline.min(Instant::now() + Duration::from_millis(10));
-                let w =
-                    waiter.wait_until(slice, || {
-                        // A cycle-ahead plan is kept for the next cycle: none for this one.
-                        got = plan.take_cycle(k).unwrap_or(None);
-                        // No balance or no estimator process: no plan will come.
-                        Ok(got.is_some()
-                            || plan.publisher_count() == 0
-                            || state.publisher_count() == 0)
-                    })?;
-                if w != Wake::Timeout || Instant::now() >= deadline {
-                    break w;
-                }
-            };
+            let (wake, plan) = self.wait_for_plan(k, deadline)?;
             if wake == Wake::Stop {
-                break;
+                return Ok(None);
             }
-            got
+            plan
         };
         // State[k] precedes StepPlan[k] on the bus: read it after the plan.
-        let measured = if params.open_loop {
+        let measured = if self.open_loop {
             None
         } else {
-            state.take_cycle(k).unwrap_or(None)
+            self.ports.state.take_cycle(k).unwrap_or(None)
         };
-        // A restart from a stale MotionState: step the missed cycles in the
-        // inner loop so that the gait's phase keeps up with the robot.
-        if let (Some(from), None) = (last_k, &shadow) {
-            let missed = k.saturating_sub(from + 1).min(MAX_CATCH_UP);
-            if missed > 0 {
-                tracing::warn!(k, missed, "catching up on missed cycles in the inner loop");
-            }
-            for _ in 0..missed {
-                core.step(&MotionInput {
-                    header: s.header,
-                    plan: None,
-                    measured: None,
-                    v,
-                    foot_force: s.foot_force,
-                });
-            }
-        }
-        last_k = Some(k);
-        let late = !params.open_loop && step_plan.is_none();
-        let input = MotionInput {
+        Ok(Some(MotionInput {
             header: s.header,
-            plan: step_plan,
+            plan,
             measured,
-            v,
+            v: self.v,
             foot_force: s.foot_force,
+        }))
+    }
+
+    /// Waits for StepPlan[k] until `deadline`.
+    fn wait_for_plan(
+        &self,
+        k: u64,
+        deadline: Instant,
+    ) -> Result<(Wake, Option<StepPlan>), BusError> {
+        let (plan, state) = (&self.ports.plan, &self.ports.state);
+        let mut got = None;
+        let wake = loop {
+            // Re-check the publishers every 10 ms: one that dies does
+            // not notify.
+            let slice = deadline.min(Instant::now() + Duration::from_millis(10));
+            let w = self.waiter.wait_until(slice, || {
+                // A cycle-ahead plan is kept for the next cycle: none for this one.
+                got = plan.take_cycle(k).unwrap_or(None);
+                // No balance or no estimator process: no plan will come.
+                Ok(got.is_some() || plan.publisher_count() == 0 || state.publisher_count() == 0)
+            })?;
+            if w != Wake::Timeout || Instant::now() >= deadline {
+                break w;
+            }
         };
-        if crate::guard::screen(&input).1.any() {
-            nonfinite += 1;
-            if nonfinite.is_power_of_two() {
+        Ok((wake, got))
+    }
+
+    /// A restart from a stale MotionState: steps the missed cycles in the
+    /// inner loop so that the gait's phase keeps up with the robot.
+    fn catch_up(&mut self, s: &Sensors) {
+        let Some(from) = self.last_k else { return };
+        let k = s.header.k;
+        let missed = k.saturating_sub(from + 1).min(MAX_CATCH_UP);
+        if missed > 0 {
+            tracing::warn!(k, missed, "catching up on missed cycles in the inner loop");
+        }
+        for _ in 0..missed {
+            self.core.step(&MotionInput {
+                header: s.header,
+                plan: None,
+                measured: None,
+                v: self.v,
+                foot_force: s.foot_force,
+            });
+        }
+    }
+
+    /// Steps the core: without StepPlan[k] (and not open loop), the inner
+    /// loop.
+    fn step(&mut self, input: &MotionInput) -> MotionOutput {
+        let k = input.header.k;
+        let late = !self.open_loop && input.plan.is_none();
+        if crate::guard::screen(input).1.any() {
+            self.nonfinite += 1;
+            if self.nonfinite.is_power_of_two() {
                 tracing::warn!(
                     k,
-                    nonfinite,
+                    nonfinite = self.nonfinite,
                     "NaN or infinite input removed (held, inner loop)"
                 );
             }
         }
-        let out = core.step(&input);
+        let out = self.core.step(input);
         if late {
-            late_plans += 1;
-            if late_plans.is_power_of_two() {
-                tracing::warn!(k, late_plans, "no StepPlan in time: inner loop");
-            }
-        }
-        if let Some(sh) = shadow.as_mut() {
-            match sh.poll(&handover_sub, generation) {
-                Answer::Aborted(at) => {
-                    bail!("the running motion process resumed at cycle {at}: no takeover")
-                }
-                Answer::Accepted(first) if k >= first => {
-                    if k > first {
-                        tracing::warn!(k, first, "taking over later than agreed");
-                    }
-                    handover::send(
-                        &handover_pub,
-                        &handover::message(HANDOVER_ACTIVE, generation, k),
-                    )?;
-                    // The state first: whoever waits for JointTargets[k]
-                    // (the lockstep simulator) then finds MotionState[k] too.
-                    state_pub.publish(&out.state)?;
-                    targets_pub.publish(&out.targets)?;
-                    tracing::info!(
-                        k,
-                        generation,
-                        shadowed = sh.shadowed,
-                        matched = sh.matched,
-                        dq_max = sh.dq_max,
-                        "took over"
-                    );
-                    shadow = None;
-                    continue;
-                }
-                _ => {}
-            }
-            // The running process's outputs of this cycle.
-            let (Some((running_state, running_targets)), Some(rw)) =
-                (running_ports.as_ref(), running_waiter.as_ref())
-            else {
-                bail!("shadowing without the running process's ports");
-            };
-            let mut ms = None;
-            let mut jt = None;
-            rw.wait_until(
-                Instant::now() + plan_wait.max(Duration::from_millis(20)),
-                || {
-                    if ms.is_none() {
-                        ms = running_state.take_cycle(k).unwrap_or(None);
-                    }
-                    if jt.is_none() {
-                        jt = running_targets.take_cycle(k).unwrap_or(None);
-                    }
-                    Ok(ms.is_some() && jt.is_some())
-                },
-            )?;
-            sh.compare(&mut core, &out, ms.as_ref(), jt.as_ref());
-            if sh.ready() {
-                sh.ready_sent = true;
-                handover::send(&handover_pub, &sh.ready_message(generation, k))?;
-                tracing::info!(
+            self.late_plans += 1;
+            if self.late_plans.is_power_of_two() {
+                tracing::warn!(
                     k,
-                    shadowed = sh.shadowed,
-                    matched = sh.matched,
-                    dq_max = sh.dq_max,
-                    "ready to take over"
-                );
-            }
-            continue;
-        }
-        if release.is_none() {
-            if let Some(r) = handover::poll_ready(&handover_sub, generation + 1) {
-                let first = k + handover::ACCEPT_MARGIN;
-                release = Some(Release {
-                    k: first,
-                    generation: r.generation,
-                    successor_pid: r.pid,
-                });
-                handover::send(
-                    &handover_pub,
-                    &handover::message(HANDOVER_ACCEPT, generation + 1, first),
-                )?;
-                tracing::info!(
-                    k,
-                    first,
-                    successor = r.pid,
-                    shadowed = r.shadowed,
-                    matched = r.matched,
-                    dq_max = r.dq_max,
-                    "handing over"
+                    late_plans = self.late_plans,
+                    "no StepPlan in time: inner loop"
                 );
             }
         }
-        if let Some(r) = release.filter(|r| k >= r.k) {
-            match handover::wait_active(&handover_waiter, &handover_sub, &r)? {
-                Successor::Active => {
-                    wait_for_logger(&handover_waiter, &log_ack, r.k.saturating_sub(1))?;
-                    tracing::info!(k = r.k, successor = r.successor_pid, "handed over: exiting");
-                    return Ok(());
-                }
-                Successor::Stop => break,
-                Successor::Gone => {
-                    tracing::warn!(
-                        k,
-                        successor = r.successor_pid,
-                        "the successor did not take over: resuming"
-                    );
-                    handover::send(
-                        &handover_pub,
-                        &handover::message(HANDOVER_ABORT, r.generation, k),
-                    )?;
-                    release = None;
-                }
-            }
-        }
-        // The state first: whoever waits for JointTargets[k] (the lockstep
-        // simulator, for the gait report) then finds MotionState[k] too.
-        state_pub.publish(&out.state)?;
-        targets_pub.publish(&out.targets)?;
+        out
     }
-    Ok(())
+
+    /// Normal: publishes; a successor's READY → HandingOver.
+    fn normal(&mut self, k: u64, out: &MotionOutput) -> anyhow::Result<Next<'a>> {
+        let next = match handover::poll_ready(&self.ports.handover_sub, self.generation + 1) {
+            Some(ready) => Mode::HandingOver(self.accept(k, &ready)?),
+            None => Mode::Normal,
+        };
+        self.publish(out)?;
+        Ok(ControlFlow::Continue(next))
+    }
+
+    /// Answers `ready` with ACCEPT: the successor publishes from cycle
+    /// k + [`handover::ACCEPT_MARGIN`] on.
+    fn accept(&self, k: u64, ready: &Handover) -> anyhow::Result<Release> {
+        let first = k + handover::ACCEPT_MARGIN;
+        let release = Release {
+            k: first,
+            generation: ready.generation,
+            successor_pid: ready.pid,
+        };
+        handover::send(
+            &self.ports.handover_pub,
+            &handover::message(HANDOVER_ACCEPT, self.generation + 1, first),
+        )?;
+        tracing::info!(
+            k,
+            first,
+            successor = ready.pid,
+            shadowed = ready.shadowed,
+            matched = ready.matched,
+            dq_max = ready.dq_max,
+            "handing over"
+        );
+        Ok(release)
+    }
+
+    /// Handing over: publishes before K; at K, exits once the successor is
+    /// active, or resumes (→ Normal).
+    fn handing_over(&mut self, r: Release, k: u64, out: &MotionOutput) -> anyhow::Result<Next<'a>> {
+        if k < r.k {
+            self.publish(out)?;
+            return Ok(ControlFlow::Continue(Mode::HandingOver(r)));
+        }
+        match handover::wait_active(&self.handover_waiter, &self.ports.handover_sub, &r)? {
+            Successor::Active => {
+                wait_for_logger(
+                    &self.handover_waiter,
+                    &self.ports.log_ack,
+                    r.k.saturating_sub(1),
+                )?;
+                tracing::info!(k = r.k, successor = r.successor_pid, "handed over: exiting");
+                Ok(ControlFlow::Break(()))
+            }
+            Successor::Stop => Ok(ControlFlow::Break(())),
+            Successor::Gone => {
+                tracing::warn!(
+                    k,
+                    successor = r.successor_pid,
+                    "the successor did not take over: resuming"
+                );
+                handover::send(
+                    &self.ports.handover_pub,
+                    &handover::message(HANDOVER_ABORT, r.generation, k),
+                )?;
+                self.publish(out)?;
+                Ok(ControlFlow::Continue(Mode::Normal))
+            }
+        }
+    }
+
+    /// Shadowing: takes over at the accepted cycle (→ Normal); before, checks
+    /// its output against the running process's.
+    fn shadowing(
+        &mut self,
+        mut sh: Shadowing<'a>,
+        k: u64,
+        out: &MotionOutput,
+    ) -> anyhow::Result<Next<'a>> {
+        match sh.shadow.poll(&self.ports.handover_sub, self.generation) {
+            Answer::Aborted(at) => {
+                bail!("the running motion process resumed at cycle {at}: no takeover")
+            }
+            Answer::Accepted(first) if k >= first => {
+                self.take_over(&sh.shadow, k, first, out)?;
+                return Ok(ControlFlow::Continue(Mode::Normal));
+            }
+            _ => {}
+        }
+        let (ms, jt) = sh.running_outputs(k, self.plan_wait)?;
+        sh.shadow
+            .compare(&mut self.core, out, ms.as_ref(), jt.as_ref());
+        if sh.shadow.ready() {
+            sh.shadow.ready_sent = true;
+            handover::send(
+                &self.ports.handover_pub,
+                &sh.shadow.ready_message(self.generation, k),
+            )?;
+            tracing::info!(
+                k,
+                shadowed = sh.shadow.shadowed,
+                matched = sh.shadow.matched,
+                dq_max = sh.shadow.dq_max,
+                "ready to take over"
+            );
+        }
+        Ok(ControlFlow::Continue(Mode::Shadowing(sh)))
+    }
+
+    /// Takes over at cycle k (agreed: `first`): ACTIVE, then this cycle's
+    /// outputs.
+    fn take_over(&self, sh: &Shadow, k: u64, first: u64, out: &MotionOutput) -> anyhow::Result<()> {
+        if k > first {
+            tracing::warn!(k, first, "taking over later than agreed");
+        }
+        handover::send(
+            &self.ports.handover_pub,
+            &handover::message(HANDOVER_ACTIVE, self.generation, k),
+        )?;
+        self.publish(out)?;
+        tracing::info!(
+            k,
+            generation = self.generation,
+            shadowed = sh.shadowed,
+            matched = sh.matched,
+            dq_max = sh.dq_max,
+            "took over"
+        );
+        Ok(())
+    }
+
+    /// MotionState[k], then JointTargets[k]: whoever waits for
+    /// JointTargets[k] (the lockstep simulator, for the gait report) then
+    /// finds MotionState[k] too.
+    fn publish(&self, out: &MotionOutput) -> anyhow::Result<()> {
+        self.ports.state_pub.publish(&out.state)?;
+        self.ports.targets_pub.publish(&out.targets)?;
+        Ok(())
+    }
 }
 
 /// Waits (at most [`handover::LOGGER_WAIT`]) until a connected logger has
 /// acknowledged cycle `k`: this process's samples vanish when it exits.
 fn wait_for_logger(
-    waiter: &capstep_interfaces::bus::Waiter<'_>,
-    log_ack: &capstep_interfaces::bus::Subscriber<LogAck>,
+    waiter: &Waiter<'_>,
+    log_ack: &Subscriber<LogAck>,
     k: u64,
 ) -> anyhow::Result<()> {
     let deadline = Instant::now() + handover::LOGGER_WAIT;
