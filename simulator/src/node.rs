@@ -10,7 +10,8 @@
 //!   and the joints hold their last targets.
 //! - **Hold** (`--hold`): runs alone, the joints held at the standing pose.
 
-use std::path::PathBuf;
+use std::ops::ControlFlow;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
@@ -28,7 +29,7 @@ use crate::gait::GaitEvaluator;
 use crate::report::{LatencyReport, PushReport, Report};
 use crate::schedule::Schedule;
 use crate::sim::default_standing;
-use crate::{CycleInput, Sim, SimConfig, SimError};
+use crate::{CycleInput, Observation, Sim, SimConfig, SimError};
 
 /// Flags of `capstep node simulator`.
 #[derive(Debug, Clone, clap::Args)]
@@ -114,60 +115,20 @@ fn seconds(flag: &'static str, v: f64) -> Result<Duration, NodeError> {
 
 /// Runs the simulator process; the exit code is 0, or 1 when the robot fell.
 pub fn run(args: Args) -> Result<ExitCode, NodeError> {
-    let scenario = match &args.scenario {
-        Some(p) => Scenario::load(p)?,
-        None => Scenario::standing(f64::INFINITY),
-    };
-    let duration = match args.duration {
-        Some(d) if d.is_finite() && d > 0.0 => d,
-        Some(d) => {
-            return Err(NodeError::Flag {
-                flag: "duration",
-                message: format!("expected > 0 s, got {d}"),
-            })
-        }
-        None => scenario.duration,
-    };
-    let target_timeout = seconds("target-timeout", args.target_timeout)?;
-    let startup_timeout = seconds("startup-timeout", args.startup_timeout)?;
-    let mut cfg: SimConfig = match &args.params_json {
-        Some(j) => serde_json::from_str(j).map_err(|e| NodeError::Flag {
-            flag: "params-json",
-            message: e.to_string(),
-        })?,
-        None => SimConfig::default(),
-    };
-    cfg.physics_hz = args.physics_hz;
-    cfg.control_hz = args.control_hz;
-    if let Some(seed) = args.seed {
-        cfg.noise.seed = seed;
-    }
-    let mut sim = Sim::new(cfg, default_standing())?;
+    let setup = Setup::from_args(&args)?;
+    let mut sim = Sim::new(setup.cfg, default_standing())?;
     let instance = InstanceName::new(&args.instance)?;
-
     let bus = Bus::open(&instance, "simulator")?;
-    let ports = Ports {
-        sensors: bus.publisher()?,
-        command: bus.publisher()?,
-        push: bus.publisher()?,
-        truth: bus.publisher()?,
-        targets: bus.subscriber()?,
-        command_requests: bus.subscriber()?,
-        push_requests: bus.subscriber()?,
-        log_ack: bus.subscriber()?,
-        state: bus.polled_subscriber()?,
-        plan: bus.polled_subscriber()?,
-        motion: bus.polled_subscriber()?,
-    };
+    let ports = Ports::open(&bus)?;
     let ws = bus.waitset()?;
     let waiter = ws.waiter(&[&ports.targets, &ports.log_ack])?;
-
     let mode = match (args.realtime, args.hold) {
         (false, false) => "lockstep",
         (true, false) => "realtime",
         (false, true) => "lockstep+hold",
         (true, true) => "realtime+hold",
     };
+    let duration = setup.duration;
     tracing::info!(instance = %instance.as_str(), mode, duration, "simulator ready");
 
     let timing = Timing {
@@ -175,32 +136,112 @@ pub fn run(args: Args) -> Result<ExitCode, NodeError> {
         hold: args.hold,
         stop_on_fall: args.stop_on_fall,
         duration,
-        target_timeout,
-        startup_timeout,
+        target_timeout: setup.target_timeout,
+        startup_timeout: setup.startup_timeout,
         t0: Instant::now(),
     };
-    let mut schedule = Schedule::new(scenario);
     let mut tally = Tally::default();
     // Whatever ends the loop, the report is written.
-    let outcome = cycles(
-        &mut sim,
-        &mut schedule,
-        &ports,
-        &waiter,
-        &bus,
-        &timing,
-        &mut tally,
-    );
+    let outcome = Driver {
+        sim: &mut sim,
+        schedule: Schedule::new(setup.scenario),
+        tally: &mut tally,
+        ports: &ports,
+        waiter: &waiter,
+        bus: &bus,
+        timing: &timing,
+    }
+    .cycles();
     let stopped_by = match &outcome {
         Ok(why) => why,
         Err(NodeError::TargetsTimeout { .. }) => "timeout",
         Err(_) => "error",
     };
+    let report = report(&args, &instance, mode, &sim, tally, timing.t0, stopped_by);
+    tracing::info!(
+        sim_time = report.sim_time,
+        cycles = report.cycles,
+        fell = report.fell,
+        missed = report.missed_deadlines,
+        stopped_by = %report.stopped_by,
+        "simulator stopped"
+    );
+    if let Some(path) = &args.report {
+        write_report(path, &report)?;
+    }
+    outcome?;
+    Ok(ExitCode::from(if report.fell {
+        exit::FAILED
+    } else {
+        exit::OK
+    }))
+}
 
-    let wall = timing.t0.elapsed().as_secs_f64();
-    let evaluation = std::mem::take(&mut tally.eval).finish();
+/// What the flags resolve to.
+struct Setup {
+    scenario: Scenario,
+    /// Run length, s.
+    duration: f64,
+    target_timeout: Duration,
+    startup_timeout: Duration,
+    cfg: SimConfig,
+}
+
+impl Setup {
+    /// Loads the scenario and checks the flags, in the order of the flags.
+    fn from_args(args: &Args) -> Result<Self, NodeError> {
+        let scenario = match &args.scenario {
+            Some(p) => Scenario::load(p)?,
+            None => Scenario::standing(f64::INFINITY),
+        };
+        let duration = match args.duration {
+            Some(d) if d.is_finite() && d > 0.0 => d,
+            Some(d) => {
+                return Err(NodeError::Flag {
+                    flag: "duration",
+                    message: format!("expected > 0 s, got {d}"),
+                })
+            }
+            None => scenario.duration,
+        };
+        let target_timeout = seconds("target-timeout", args.target_timeout)?;
+        let startup_timeout = seconds("startup-timeout", args.startup_timeout)?;
+        let mut cfg: SimConfig = match &args.params_json {
+            Some(j) => serde_json::from_str(j).map_err(|e| NodeError::Flag {
+                flag: "params-json",
+                message: e.to_string(),
+            })?,
+            None => SimConfig::default(),
+        };
+        cfg.physics_hz = args.physics_hz;
+        cfg.control_hz = args.control_hz;
+        if let Some(seed) = args.seed {
+            cfg.noise.seed = seed;
+        }
+        Ok(Self {
+            scenario,
+            duration,
+            target_timeout,
+            startup_timeout,
+            cfg,
+        })
+    }
+}
+
+/// The run report, from what the loop counted and the simulator's end state.
+fn report(
+    args: &Args,
+    instance: &InstanceName,
+    mode: &str,
+    sim: &Sim,
+    tally: Tally,
+    t0: Instant,
+    stopped_by: &str,
+) -> Report {
+    let wall = t0.elapsed().as_secs_f64();
+    let evaluation = tally.eval.finish();
     let gait = tally.gait.finish(&evaluation, tally.fall_time);
-    let report = Report {
+    Report {
         instance: instance.as_str().to_owned(),
         mode: mode.to_owned(),
         scenario: args.scenario.as_ref().map(|p| p.display().to_string()),
@@ -234,31 +275,17 @@ pub fn run(args: Args) -> Result<ExitCode, NodeError> {
         estimator: tally.estimate.finish(),
         gait,
         stopped_by: stopped_by.to_owned(),
-    };
-    tracing::info!(
-        sim_time = report.sim_time,
-        cycles = report.cycles,
-        fell = report.fell,
-        missed = report.missed_deadlines,
-        stopped_by = %report.stopped_by,
-        "simulator stopped"
-    );
-    if let Some(path) = &args.report {
-        let json = serde_json::to_string_pretty(&report).map_err(|e| NodeError::Report {
-            path: path.display().to_string(),
-            reason: e.to_string(),
-        })?;
-        std::fs::write(path, json + "\n").map_err(|e| NodeError::Report {
-            path: path.display().to_string(),
-            reason: e.to_string(),
-        })?;
     }
-    outcome?;
-    Ok(ExitCode::from(if report.fell {
-        exit::FAILED
-    } else {
-        exit::OK
-    }))
+}
+
+/// Writes `report` as pretty JSON.
+fn write_report(path: &Path, report: &Report) -> Result<(), NodeError> {
+    let error = |reason: String| NodeError::Report {
+        path: path.display().to_string(),
+        reason,
+    };
+    let json = serde_json::to_string_pretty(report).map_err(|e| error(e.to_string()))?;
+    std::fs::write(path, json + "\n").map_err(|e| error(e.to_string()))
 }
 
 /// The simulator's bus ports.
@@ -277,6 +304,24 @@ struct Ports {
     /// The balance layer's plan and the motion layer's state, for the gait.
     plan: Subscriber<StepPlan>,
     motion: Subscriber<MotionState>,
+}
+
+impl Ports {
+    fn open(bus: &Bus) -> Result<Self, BusError> {
+        Ok(Self {
+            sensors: bus.publisher()?,
+            command: bus.publisher()?,
+            push: bus.publisher()?,
+            truth: bus.publisher()?,
+            targets: bus.subscriber()?,
+            command_requests: bus.subscriber()?,
+            push_requests: bus.subscriber()?,
+            log_ack: bus.subscriber()?,
+            state: bus.polled_subscriber()?,
+            plan: bus.polled_subscriber()?,
+            motion: bus.polled_subscriber()?,
+        })
+    }
 }
 
 /// How the loop is paced and when it ends.
@@ -357,43 +402,94 @@ fn recv_targets(
     }
 }
 
-/// Runs cycles until the duration, a stop request or (with `stop_on_fall`) a
-/// fall; returns why it stopped.
-fn cycles(
-    sim: &mut Sim,
-    schedule: &mut Schedule,
-    ports: &Ports,
-    waiter: &Waiter<'_>,
-    bus: &Bus,
-    timing: &Timing,
-    tally: &mut Tally,
-) -> Result<&'static str, NodeError> {
-    let period = sim.period();
-    let mut last = CycleInput {
-        q: sim.standing(),
-        ..Default::default()
-    };
-    let mut obs = sim.observe();
-    let start = obs.truth.trunk_pos;
-    loop {
-        let k = sim.k();
-        let t = sim.time();
-        if timing.realtime {
+/// The cycle loop and what it works on.
+struct Driver<'a, 'w> {
+    sim: &'a mut Sim,
+    schedule: Schedule,
+    tally: &'a mut Tally,
+    ports: &'a Ports,
+    waiter: &'a Waiter<'w>,
+    bus: &'a Bus,
+    timing: &'a Timing,
+}
+
+impl Driver<'_, '_> {
+    /// Runs cycles until the duration, a stop request or (with
+    /// `stop_on_fall`) a fall; returns why it stopped.
+    fn cycles(&mut self) -> Result<&'static str, NodeError> {
+        let period = self.sim.period();
+        let mut last = CycleInput {
+            q: self.sim.standing(),
+            ..Default::default()
+        };
+        let mut obs = self.sim.observe();
+        let start = obs.truth.trunk_pos;
+        loop {
+            let k = self.sim.k();
+            let t = self.sim.time();
+            self.pace(k, t)?;
+            self.take_requests(t)?;
+            let (command, push) = self.publish(&mut obs, start, k, t, period)?;
+            if let Some(why) = self.end(t, period) {
+                return Ok(why);
+            }
+            let mut input = last;
+            if !self.timing.hold {
+                let got = match self.targets(k, t, period)? {
+                    ControlFlow::Continue(got) => got,
+                    ControlFlow::Break(why) => return Ok(why),
+                };
+                if let Some(jt) = got {
+                    self.tally
+                        .latency_ns
+                        .push(monotonic_ns().saturating_sub(jt.header.stamp_ns));
+                    input.q = jt.q;
+                    input.qd = jt.qd;
+                    input.tau = jt.tau;
+                }
+                self.grade(&obs, command.v, k, t, period);
+            }
+            input.push = push;
+            obs = self.step(input, &mut last)?;
+        }
+    }
+
+    /// Realtime: sleeps until cycle k is due. Lockstep: waits for the logger.
+    fn pace(&mut self, k: u64, t: f64) -> Result<(), NodeError> {
+        if self.timing.realtime {
             // Absolute deadlines: cycle k is published at t₀ + k·T, no drift.
-            let due = timing.t0 + Duration::from_secs_f64(t);
+            let due = self.timing.t0 + Duration::from_secs_f64(t);
             if let Some(wait) = due.checked_duration_since(Instant::now()) {
                 std::thread::sleep(wait);
             }
+        } else {
+            wait_for_logger(self.ports, self.waiter, k, &mut self.tally.log_acked)?;
         }
-        if !timing.realtime {
-            wait_for_logger(ports, waiter, k, &mut tally.log_acked)?;
+        Ok(())
+    }
+
+    /// The push and velocity requests that arrived (`capstep push`, `cmd`).
+    fn take_requests(&mut self, t: f64) -> Result<(), NodeError> {
+        while let Some(r) = self.ports.push_requests.try_recv()? {
+            self.schedule.request_push(r.impulse);
         }
-        while let Some(r) = ports.push_requests.try_recv()? {
-            schedule.request_push(r.impulse);
+        if let Some(r) = self.ports.command_requests.latest()? {
+            self.schedule.request_command(t, r.v);
         }
-        if let Some(r) = ports.command_requests.latest()? {
-            schedule.request_command(t, r.v);
-        }
+        Ok(())
+    }
+
+    /// Publishes cycle k (Command, Push, GroundTruth, then Sensors) and
+    /// tallies its truth; returns the command and the push applied.
+    fn publish(
+        &mut self,
+        obs: &mut Observation,
+        start: [f64; 3],
+        k: u64,
+        t: f64,
+        period: f64,
+    ) -> Result<(Command, Option<[f64; 3]>), NodeError> {
+        let (ports, tally, schedule) = (self.ports, &mut *self.tally, &mut self.schedule);
         let heading = capstep_model::angle::yaw(&obs.truth.trunk_quat);
         let push = schedule.take_push(t, period, heading);
         if push.is_some() {
@@ -443,89 +539,100 @@ fn cycles(
             }
         }
         ports.sensors.publish(&sensors)?;
-        if bus.should_stop() {
-            return Ok("signal");
-        }
-        if t + 0.5 * period >= timing.duration {
-            return Ok("duration");
-        }
-        if timing.stop_on_fall && tally.fall_time.is_some() {
-            return Ok("fell");
-        }
+        Ok((command, push))
+    }
 
-        let mut input = last;
-        if !timing.hold {
-            let got = if timing.realtime {
-                let deadline = timing.t0 + Duration::from_secs_f64(t + period);
-                let mut got = None;
-                let wake = waiter.wait_until(deadline, || {
-                    got = ports.targets.take_cycle(k)?;
-                    Ok(got.is_some())
-                })?;
-                if wake == Wake::Stop {
-                    return Ok("signal");
-                }
-                if got.is_none() {
-                    tally.missed += 1;
-                }
-                got
-            } else {
-                let timeout = if k == 0 {
-                    timing.startup_timeout
-                } else {
-                    timing.target_timeout
-                };
-                match recv_targets(ports, waiter, k, timeout)? {
-                    Some(g) => Some(g),
-                    None if bus.should_stop() => return Ok("signal"),
-                    None => {
-                        return Err(NodeError::TargetsTimeout {
-                            k,
-                            timeout: timeout.as_secs_f64(),
-                        })
-                    }
-                }
-            };
-            if let Some(jt) = got {
-                tally
-                    .latency_ns
-                    .push(monotonic_ns().saturating_sub(jt.header.stamp_ns));
-                input.q = jt.q;
-                input.qd = jt.qd;
-                input.tau = jt.tau;
+    /// Why the run ends after publishing cycle k at time `t`, if it does.
+    fn end(&self, t: f64, period: f64) -> Option<&'static str> {
+        if self.bus.should_stop() {
+            return Some("signal");
+        }
+        if t + 0.5 * period >= self.timing.duration {
+            return Some("duration");
+        }
+        if self.timing.stop_on_fall && self.tally.fall_time.is_some() {
+            return Some("fell");
+        }
+        None
+    }
+
+    /// JointTargets[k]: by the end of the cycle (realtime; missing ones are
+    /// missed deadlines) or within the timeout (lockstep; missing ones end
+    /// the run with an error). Break: the run ends.
+    fn targets(
+        &mut self,
+        k: u64,
+        t: f64,
+        period: f64,
+    ) -> Result<ControlFlow<&'static str, Option<JointTargets>>, NodeError> {
+        if self.timing.realtime {
+            let deadline = self.timing.t0 + Duration::from_secs_f64(t + period);
+            let mut got = None;
+            let wake = self.waiter.wait_until(deadline, || {
+                got = self.ports.targets.take_cycle(k)?;
+                Ok(got.is_some())
+            })?;
+            if wake == Wake::Stop {
+                return Ok(ControlFlow::Break("signal"));
             }
+            if got.is_none() {
+                self.tally.missed += 1;
+            }
+            return Ok(ControlFlow::Continue(got));
         }
-        if !timing.hold {
-            // State[k] came before JointTargets[k] (or not at all).
-            let st = ports.state.take_cycle(k).ok().flatten();
-            let since = tally.last_push_at.map(|p| t - p);
-            tally
-                .estimate
-                .observe(&obs.truth, st.as_ref(), since, period);
-            let plan = ports.plan.take_cycle(k).ok().flatten();
-            let motion = ports.motion.take_cycle(k).ok().flatten();
-            tally
-                .gait
-                .observe(t, command.v, plan.as_ref(), motion.as_ref());
+        let timeout = if k == 0 {
+            self.timing.startup_timeout
+        } else {
+            self.timing.target_timeout
+        };
+        match recv_targets(self.ports, self.waiter, k, timeout)? {
+            Some(g) => Ok(ControlFlow::Continue(Some(g))),
+            None if self.bus.should_stop() => Ok(ControlFlow::Break("signal")),
+            None => Err(NodeError::TargetsTimeout {
+                k,
+                timeout: timeout.as_secs_f64(),
+            }),
         }
-        input.push = push;
-        obs = match sim.step(&input) {
+    }
+
+    /// Grades cycle k's estimate and gait against the truth `obs`.
+    fn grade(&mut self, obs: &Observation, v: [f64; 3], k: u64, t: f64, period: f64) {
+        // State[k] came before JointTargets[k] (or not at all).
+        let st = self.ports.state.take_cycle(k).ok().flatten();
+        let since = self.tally.last_push_at.map(|p| t - p);
+        self.tally
+            .estimate
+            .observe(&obs.truth, st.as_ref(), since, period);
+        let plan = self.ports.plan.take_cycle(k).ok().flatten();
+        let motion = self.ports.motion.take_cycle(k).ok().flatten();
+        self.tally
+            .gait
+            .observe(t, v, plan.as_ref(), motion.as_ref());
+    }
+
+    /// One control period of physics; non-finite targets are rejected and
+    /// the previous ones (`last`) held.
+    fn step(&mut self, input: CycleInput, last: &mut CycleInput) -> Result<Observation, NodeError> {
+        match self.sim.step(&input) {
             Ok(o) => {
-                last = CycleInput {
+                *last = CycleInput {
                     push: None,
                     ..input
                 };
-                o
+                Ok(o)
             }
             Err(SimError::BadTargets(bad_k)) => {
-                tally.bad_targets += 1;
+                self.tally.bad_targets += 1;
                 tracing::warn!(
                     k = bad_k,
                     "non-finite joint targets rejected; holding the previous ones"
                 );
-                sim.step(&CycleInput { push, ..last })?
+                Ok(self.sim.step(&CycleInput {
+                    push: input.push,
+                    ..*last
+                })?)
             }
-            Err(e) => return Err(e.into()),
-        };
+            Err(e) => Err(e.into()),
+        }
     }
 }
