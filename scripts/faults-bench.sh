@@ -4,14 +4,14 @@
 # "on-failure" for the three layers): does the robot stay up, and how many
 # cycles were missed (realtime: missed deadlines; lockstep: none can be, the
 # simulator waits). One run per layer.
-# Usage: scripts/faults-bench.sh lockstep|realtime
+# Usage: [LAYERS="motion balance"] [LAUNCH=other.toml] scripts/faults-bench.sh lockstep|realtime
 set -euo pipefail
 mode=${1:-realtime}
 cd "$(dirname "$0")/.."
 B=target/release/capstep
 out=$(mktemp -d)
-grep -v '^scenario = ' launch.toml > "$out/launch.toml"
-for layer in motion estimator balance; do
+grep -v '^scenario = ' "${LAUNCH:-launch.toml}" > "$out/launch.toml"
+for layer in ${LAYERS:-motion estimator balance}; do
   inst="faultbench-$mode-$layer-$$"
   $B launch "$out/launch.toml" --"$mode" --instance "$inst" --scenario scenarios/swap-pushes.toml \
     --log "$out/$layer.mcap" --report "$out/$layer.json" > "$out/$layer.log" 2>&1 &
@@ -27,7 +27,8 @@ r = json.load(open(sys.argv[1]))
 x = r["restarts"][0] if r["restarts"] else {}
 print(json.dumps({"mode": sys.argv[3], "killed": sys.argv[2], "outcome": r["outcome"],
     "fell": r["fell"], "fall_time": r.get("fall_time"), "cycles": r["cycles"],
-    "missed_deadlines": r["missed_deadlines"], "restart_at": x.get("at"),
+    "missed_deadlines": r["missed_deadlines"], "missed_cycles": r.get("missed_cycles"),
+    "restart_at": x.get("at"), "restart_cycle": x.get("cycle"),
     "cause": x.get("cause"), "downtime_s": x.get("downtime_s"),
     "log_dropped": (r.get("log") or {}).get("dropped")}))
 PY

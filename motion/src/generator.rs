@@ -159,6 +159,12 @@ impl MotionCore {
         self.generation
     }
 
+    /// Sets the generation: a standby that takes over from a process of
+    /// generation g is g + 1.
+    pub fn set_generation(&mut self, generation: u64) {
+        self.generation = generation;
+    }
+
     pub fn params(&self) -> &MotionParams {
         &self.params
     }

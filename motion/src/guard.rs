@@ -7,6 +7,10 @@
 //! - A measured State with a non-finite CoM state c is dropped: no blend.
 //! - A non-finite velocity command V becomes V = 0 (walk on the spot).
 //! - A non-finite sole force becomes 0 N (no early-contact exchange).
+//!
+//! A State or StepPlan marked invalid (`valid == false`: an estimator that
+//! has no velocity yet, as after a restart, or that holds its last state on
+//! bad sensors) is dropped in the same way, but not counted as removed.
 
 use capstep_interfaces::{State, StepPlan};
 
@@ -41,16 +45,19 @@ fn state_is_finite(s: &State) -> bool {
     s.c.iter().all(|x| x.is_finite())
 }
 
-/// `input` without its non-finite parts, and what was removed. The identity
-/// on an input whose numbers are all finite.
+/// `input` without its invalid and non-finite parts, and which non-finite
+/// parts were removed. The identity on a valid input whose numbers are all
+/// finite.
 pub fn screen(input: &MotionInput) -> (MotionInput, Screened) {
     let mut out = *input;
+    out.plan = input.plan.filter(|p| p.valid);
+    out.measured = input.measured.filter(|m| m.valid);
     let mut what = Screened::default();
-    if input.plan.is_some_and(|p| !plan_is_finite(&p)) {
+    if out.plan.is_some_and(|p| !plan_is_finite(&p)) {
         out.plan = None;
         what.plan = true;
     }
-    if input.measured.is_some_and(|m| !state_is_finite(&m)) {
+    if out.measured.is_some_and(|m| !state_is_finite(&m)) {
         out.measured = None;
         what.measured = true;
     }
@@ -108,6 +115,55 @@ mod tests {
         assert_eq!(what, Screened::default());
         assert!(!what.any());
         assert_eq!(format!("{o:?}"), format!("{i:?}"));
+    }
+
+    /// An estimator without a velocity yet (after a restart) marks its State
+    /// invalid, and balance its plan: the core runs the inner loop on its
+    /// own pendulum, exactly as with neither.
+    #[test]
+    fn invalid_state_and_plan_are_dropped_uncounted() {
+        let mut i = input(3);
+        i.plan = Some(StepPlan {
+            valid: false,
+            t_step: 0.3,
+            ..StepPlan::default()
+        });
+        i.measured = Some(State {
+            valid: false,
+            c: [0.0, 0.5, 0.1, 0.0],
+            ..State::default()
+        });
+        let (o, what) = screen(&i);
+        assert!(o.plan.is_none() && o.measured.is_none());
+        assert!(!what.any());
+        let new_core = || {
+            MotionCore::new(
+                MotionParams::default(),
+                Balance::new(Params::default()).unwrap(),
+                0.01,
+                Robot::builtin(),
+            )
+        };
+        let (mut a, mut b) = (new_core(), new_core());
+        let bare = MotionInput {
+            plan: None,
+            measured: None,
+            ..i
+        };
+        for k in 0..20 {
+            let (ik, bk) = (
+                MotionInput {
+                    header: input(k).header,
+                    ..i
+                },
+                MotionInput {
+                    header: input(k).header,
+                    ..bare
+                },
+            );
+            let (oa, ob) = (a.step(&ik), b.step(&bk));
+            assert_eq!((oa.state, oa.targets), (ob.state, ob.targets));
+        }
     }
 
     #[test]

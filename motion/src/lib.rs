@@ -10,6 +10,8 @@ pub mod legs;
 #[cfg(feature = "node")]
 pub mod node;
 pub mod params;
+#[cfg(feature = "node")]
+pub mod standby;
 pub mod swing;
 
 pub use generator::{MotionCore, MotionInput, MotionOutput};

@@ -9,7 +9,10 @@
 //! Takeover: `--takeover` joins a running motion process as its hot-swap
 //! successor (see [`crate::handover`]); `--takeover-state JSON` restarts
 //! from the last MotionState of a motion process that died, stepping the
-//! cycles it missed in the inner loop first.
+//! cycles it missed in the inner loop first. `--standby PID` shadows the
+//! running process PID like a successor but never asks to take over: it
+//! publishes in PID's place from the cycle PID has died in (see
+//! [`crate::standby`]).
 //!
 //! What the process does with a cycle's output is its [`Mode`]:
 //!
@@ -18,6 +21,7 @@
 //!   ▲                   │
 //!   └───successor gone──┘
 //! Shadowing ──ACCEPT, at K──▶ Normal        (--takeover)
+//! StandingBy ──outputs missing, PID dead──▶ Normal   (--standby PID)
 //! ```
 
 use std::ops::ControlFlow;
@@ -38,7 +42,11 @@ use capstep_interfaces::messages::{
 use capstep_model::robot::Robot;
 
 use crate::handover::{self, Answer, Release, Shadow, Successor};
+use crate::standby;
+
+mod peer;
 use crate::{MotionCore, MotionInput, MotionOutput, MotionParams};
+use peer::{Running, Shadowing, StandingBy};
 
 /// Most missed cycles a restarted process steps through to catch up.
 const MAX_CATCH_UP: u64 = 200;
@@ -66,6 +74,10 @@ pub struct Args {
     /// that died published) instead of the standing pose.
     #[arg(long, value_name = "JSON", conflicts_with = "takeover")]
     pub takeover_state: Option<String>,
+    /// Hot standby of the running motion process PID: shadow it, and
+    /// publish in its place the cycle it has died in.
+    #[arg(long, value_name = "PID", conflicts_with_all = ["takeover", "takeover_state"])]
+    pub standby: Option<u32>,
     /// Realtime: wait for StepPlan[k] at most `--plan-deadline` control
     /// periods, then run the inner loop for cycle k.
     #[arg(long, conflicts_with = "lockstep")]
@@ -100,13 +112,26 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     // running process's MotionState (shadowing), one for Sensors and StepPlan.
     let (hws, rws, ws) = (bus.waitset()?, bus.waitset()?, bus.waitset()?);
     let handover_waiter = hws.waiter(&[&ports.handover_sub])?;
-    let mode = match &running {
-        Some(running) => Mode::Shadowing(Shadowing {
+    let mode = match (&running, args.standby) {
+        (Some(running), None) => Mode::Shadowing(Shadowing {
             shadow: Shadow::default(),
             running,
             waiter: rws.waiter(&[&running.state])?,
         }),
-        None => Mode::Normal,
+        (Some(running), Some(pid)) => Mode::StandingBy(StandingBy {
+            shadow: Shadow::default(),
+            running,
+            waiter: rws.waiter(&[&running.state])?,
+            watch: standby::Watch { pid },
+            generation: generation.saturating_sub(1),
+            wait: if args.realtime {
+                standby::wait(dt, args.plan_deadline)
+            } else {
+                let t = Duration::from_secs_f64(args.lockstep_timeout);
+                (t, t)
+            },
+        }),
+        (None, _) => Mode::Normal,
     };
     let mut motion = Motion {
         ports: &ports,
@@ -125,6 +150,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         nonfinite: 0,
         last_k: from,
         restarted_from: args.takeover_state.as_ref().and(from),
+        received: Instant::now(),
     };
     tracing::info!(instance = %instance.as_str(), open_loop = params.open_loop, generation, "motion ready");
     motion.run(mode)
@@ -187,30 +213,6 @@ impl Ports {
     }
 }
 
-/// The running process's outputs, which a successor compares itself with.
-struct Running {
-    state: Subscriber<MotionState>,
-    targets: Subscriber<JointTargets>,
-}
-
-impl Running {
-    /// Subscribes to the running process's outputs and reads its last
-    /// MotionState (published within 2 s).
-    fn join(bus: &Bus) -> anyhow::Result<(Self, MotionState)> {
-        let state = bus.subscriber::<MotionState>()?;
-        let targets = bus.subscriber::<JointTargets>()?;
-        let s = {
-            let ws = bus.waitset()?;
-            let waiter = ws.waiter(&[&state])?;
-            let s = waiter
-                .recv(&state, Duration::from_secs(2))?
-                .context("--takeover: no MotionState published within 2 s")?;
-            state.latest()?.unwrap_or(s)
-        };
-        Ok((Self { state, targets }, s))
-    }
-}
-
 /// The core a process starts with.
 struct Start {
     core: MotionCore,
@@ -238,11 +240,12 @@ fn start(
             "restarting from the last MotionState"
         );
         (s, None)
-    } else if args.takeover {
+    } else if args.takeover || args.standby.is_some() {
         let (running, s) = Running::join(bus)?;
         tracing::info!(
             k = s.header.k,
             generation = s.generation + 1,
+            standby_for = args.standby,
             "shadowing the running motion process"
         );
         (s, Some(running))
@@ -272,42 +275,13 @@ enum Mode<'a> {
     /// A successor (`--takeover`): steps without publishing, in step with
     /// the running process, until it takes over at K (→ Normal).
     Shadowing(Shadowing<'a>),
+    /// A standby (`--standby PID`): shadows like a successor; publishes a
+    /// cycle whose outputs have not come once PID has died (→ Normal).
+    StandingBy(StandingBy<'a>),
 }
 
 /// After a cycle: the mode of the next one, or the end of the process.
 type Next<'a> = ControlFlow<(), Mode<'a>>;
-
-/// A successor's shadowing: its tally and the running process's outputs.
-struct Shadowing<'a> {
-    shadow: Shadow,
-    running: &'a Running,
-    /// Woken by the running process's MotionState.
-    waiter: Waiter<'a>,
-}
-
-impl Shadowing<'_> {
-    /// The running process's MotionState[k] and JointTargets[k], waited for
-    /// at most `wait` (at least 20 ms).
-    fn running_outputs(
-        &self,
-        k: u64,
-        wait: Duration,
-    ) -> Result<(Option<MotionState>, Option<JointTargets>), BusError> {
-        let mut ms = None;
-        let mut jt = None;
-        self.waiter
-            .wait_until(Instant::now() + wait.max(Duration::from_millis(20)), || {
-                if ms.is_none() {
-                    ms = self.running.state.take_cycle(k).unwrap_or(None);
-                }
-                if jt.is_none() {
-                    jt = self.running.targets.take_cycle(k).unwrap_or(None);
-                }
-                Ok(ms.is_some() && jt.is_some())
-            })?;
-        Ok((ms, jt))
-    }
-}
 
 /// The motion process: its core and what it keeps between cycles.
 struct Motion<'a> {
@@ -329,6 +303,8 @@ struct Motion<'a> {
     last_k: Option<u64>,
     /// `--takeover-state`: the cycle of that MotionState.
     restarted_from: Option<u64>,
+    /// When this cycle's Sensors arrived.
+    received: Instant,
 }
 
 impl<'a> Motion<'a> {
@@ -347,6 +323,7 @@ impl<'a> Motion<'a> {
     /// output.
     fn cycle(&mut self, mode: Mode<'a>, s: &Sensors) -> anyhow::Result<Next<'a>> {
         let k = s.header.k;
+        self.received = Instant::now();
         // History and a successor's start can repeat a cycle already handled.
         if self.last_k.is_some_and(|l| k <= l) {
             return Ok(ControlFlow::Continue(mode));
@@ -354,7 +331,7 @@ impl<'a> Motion<'a> {
         let Some(input) = self.inputs(s)? else {
             return Ok(ControlFlow::Break(()));
         };
-        if !matches!(mode, Mode::Shadowing(_)) {
+        if !matches!(mode, Mode::Shadowing(_) | Mode::StandingBy(_)) {
             self.catch_up(s);
         }
         self.last_k = Some(k);
@@ -363,6 +340,7 @@ impl<'a> Motion<'a> {
             Mode::Normal => self.normal(k, &out),
             Mode::HandingOver(r) => self.handing_over(r, k, &out),
             Mode::Shadowing(sh) => self.shadowing(sh, k, &out),
+            Mode::StandingBy(sb) => self.standing_by(sb, k, &out),
         }
     }
 
@@ -608,6 +586,51 @@ impl<'a> Motion<'a> {
             "took over"
         );
         Ok(())
+    }
+
+    /// Standing by: adopts the running process's state; publishes what of
+    /// cycle k has not come if the watched process has died (→ Normal).
+    fn standing_by(
+        &mut self,
+        mut sb: StandingBy<'a>,
+        k: u64,
+        out: &MotionOutput,
+    ) -> anyhow::Result<Next<'a>> {
+        while let Ok(Some(h)) = self.ports.handover_sub.try_recv() {
+            sb.watch.follow(&h);
+        }
+        let (ms, jt) = sb.running_outputs(k, self.received)?;
+        if let Some(m) = &ms {
+            sb.generation = m.generation;
+        }
+        if (ms.is_none() || jt.is_none()) && sb.watch.dead() {
+            // One generation after the process it stood in for; what that
+            // process did publish of cycle k stands.
+            let generation = ms.map_or(sb.generation, |m| m.generation) + 1;
+            self.generation = generation;
+            self.core.set_generation(generation);
+            if ms.is_none() {
+                let state = MotionState {
+                    generation,
+                    ..out.state
+                };
+                self.ports.state_pub.publish(&state)?;
+            }
+            self.ports.targets_pub.publish(&out.targets)?;
+            tracing::warn!(
+                k,
+                dead = sb.watch.pid,
+                generation,
+                shadowed = sb.shadow.shadowed,
+                matched = sb.shadow.matched,
+                state_published = ms.is_some(),
+                "standby: the running process has died: took over"
+            );
+            return Ok(ControlFlow::Continue(Mode::Normal));
+        }
+        sb.shadow
+            .compare(&mut self.core, out, ms.as_ref(), jt.as_ref());
+        Ok(ControlFlow::Continue(Mode::StandingBy(sb)))
     }
 
     /// MotionState[k], then JointTargets[k]: whoever waits for

@@ -254,6 +254,7 @@ fn report(
         wall_time: wall,
         sim_speed: if wall > 0.0 { sim.time() / wall } else { 0.0 },
         missed_deadlines: tally.missed,
+        missed_cycles: tally.missed_cycles.clone(),
         bad_targets: tally.bad_targets,
         trunk_drift: tally.drift,
         latency_us: LatencyReport::from_ns(&tally.latency_ns),
@@ -343,6 +344,7 @@ struct Tally {
     pushes_applied: u32,
     latency_ns: Vec<u64>,
     missed: u64,
+    missed_cycles: Vec<u64>,
     bad_targets: u64,
     fall_time: Option<f64>,
     /// Largest horizontal trunk distance from the start, m.
@@ -577,6 +579,9 @@ impl Driver<'_, '_> {
             }
             if got.is_none() {
                 self.tally.missed += 1;
+                if self.tally.missed_cycles.len() < crate::report::MISSED_LISTED {
+                    self.tally.missed_cycles.push(k);
+                }
             }
             return Ok(ControlFlow::Continue(got));
         }

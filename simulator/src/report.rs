@@ -6,6 +6,9 @@ use serde::{Deserialize, Serialize};
 use crate::evaluate::{PushOutcome, VelocitySegment};
 use crate::PushMeasurement;
 
+/// Most missed cycles the report lists by k.
+pub const MISSED_LISTED: usize = 100;
+
 /// One push as reported.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct PushReport {
@@ -99,6 +102,9 @@ pub struct Report {
     pub sim_speed: f64,
     /// Cycles whose joint targets had not arrived by the deadline (realtime).
     pub missed_deadlines: u64,
+    /// The first [`MISSED_LISTED`] of them, by cycle k.
+    #[serde(default)]
+    pub missed_cycles: Vec<u64>,
     /// Cycles whose joint targets were rejected as non-finite.
     pub bad_targets: u64,
     /// Largest horizontal distance of the trunk from its start, m.

@@ -1,8 +1,9 @@
 //! Faults during a lockstep walk with pushes: each layer (motion, estimator,
 //! balance) is killed with SIGKILL in turn; the launcher reports which one
-//! and how it died, restarts it (restart = "on-failure"), the run goes on to
-//! its end without hanging or missing a cycle, the report lists every
-//! restart, and the log marks each gap with the launcher's events.
+//! and how it died, restarts it (restart = "on-failure"; motion's standby
+//! takes its place), the run goes on to its end without hanging or missing
+//! a cycle, the report lists every restart, and the log marks each gap with
+//! the launcher's events.
 
 mod common;
 
@@ -67,12 +68,26 @@ fn each_layer_killed_in_turn_is_restarted_and_the_run_goes_on() {
         &rep,
     );
     let mut killed = Vec::new();
-    let mut k = common::cycles_in(2.0);
-    for layer in ["motion", "estimator", "balance"] {
+    // Each kill 1 s after a push of swap-pushes.toml (3.8, 6.3, 8.8 s) and
+    // 1.5 s before the next: a push while the estimator is down meets a
+    // blind inner loop (issue "faults beyond a crash").
+    for (layer, at) in [("motion", 2.0), ("estimator", 4.8), ("balance", 7.3)] {
+        let k = common::cycles_in(at);
         let s = wait(&inst, "the run goes on", |s| {
             s["sim"]["k"].as_u64() >= Some(k)
         });
         let (pid, _) = current(&s, layer);
+        // Motion's hot standby (`standby = true`) is what replaces it.
+        let standby = (layer == "motion").then(|| {
+            let s = wait(&inst, "motion's standby runs", |s| {
+                s["processes"]
+                    .as_array()
+                    .unwrap()
+                    .iter()
+                    .any(|p| p["name"] == "motion-standby" && p["current"] == true)
+            });
+            current(&s, "motion-standby").0
+        });
         nix::sys::signal::kill(
             nix::unistd::Pid::from_raw(pid as i32),
             nix::sys::signal::Signal::SIGKILL,
@@ -81,8 +96,22 @@ fn each_layer_killed_in_turn_is_restarted_and_the_run_goes_on() {
         killed.push(pid);
         let s = wait(&inst, "restarted", |s| current(s, layer).1 == 1);
         assert_ne!(current(&s, layer).0, pid);
-        k = s["sim"]["k"].as_u64().unwrap() + common::cycles_in(1.5);
-        assert!(k < common::cycles_in(19.0), "the run ended too soon: {s}");
+        if let Some(standby) = standby {
+            assert_eq!(current(&s, "motion").0, standby, "{s}");
+            // And a new standby is started for it.
+            let s = wait(&inst, "a new standby", |s| {
+                s["processes"].as_array().unwrap().iter().any(|p| {
+                    p["name"] == "motion-standby"
+                        && p["current"] == true
+                        && p["pid"].as_u64() != Some(standby)
+                })
+            });
+            assert_eq!(current(&s, "motion").0, standby, "{s}");
+        }
+        assert!(
+            s["sim"]["k"].as_u64() < Some(common::cycles_in(19.0)),
+            "the run ended too soon: {s}"
+        );
     }
     let out = launcher.wait_with_output().unwrap();
     let err = String::from_utf8_lossy(&out.stderr);
@@ -117,7 +146,12 @@ fn each_layer_killed_in_turn_is_restarted_and_the_run_goes_on() {
     assert_eq!(r["fell"], false, "fell after a restart: {r}");
     for x in restarts {
         let down = x["downtime_s"].as_f64().unwrap();
-        assert!(down > 0.0 && down < 1.0, "{x}");
+        if x["process"] == "motion" {
+            // The standby published the cycle motion died in.
+            assert_eq!(down, 0.0, "{x}");
+        } else {
+            assert!(down > 0.0 && down < 1.0, "{x}");
+        }
     }
     // The log kept recording through the restarts, and marks each gap with
     // the launcher's events: EXITED (1) then RESTARTED (2), per layer.

@@ -583,9 +583,17 @@ fn the_repository_launch_file_runs_the_whole_pipeline_with_a_log() {
         .iter()
         .map(|p| p["name"].as_str().unwrap())
         .collect();
+    // Motion's standby starts once the pipeline runs (`standby = true`).
     assert_eq!(
         names,
-        ["estimator", "balance", "motion", "logger", "simulator"]
+        [
+            "estimator",
+            "balance",
+            "motion",
+            "logger",
+            "simulator",
+            "motion-standby"
+        ]
     );
     // Stopped by SIGTERM, each exits cleanly, and none is left behind.
     common::assert_layers_stopped_cleanly(&rep);

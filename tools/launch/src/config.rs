@@ -63,6 +63,9 @@ pub struct ProcessSpec {
     pub max_restarts: u64,
     /// Delay before a restart, ms.
     pub backoff_ms: u64,
+    /// Motion only: keep a hot standby that publishes in its place the
+    /// cycle it dies (see `standby.rs`).
+    pub standby: bool,
     /// The layer's parameters, validated, as JSON; `None` when the table has
     /// no `params`.
     pub params: Option<serde_json::Value>,
@@ -320,6 +323,19 @@ fn process(
     };
     let max_restarts = t.u64("max_restarts")?.map_or(0, |a| a.value);
     let backoff_ms = t.u64("backoff_ms")?.map_or(0, |a| a.value);
+    let standby = match t.bool("standby")? {
+        Some(At { value: true, line }) if name != "motion" || program.is_some() => {
+            return Err(err(
+                doc,
+                line,
+                "standby",
+                format!(
+                    "[process.{name}]: only the motion layer (capstep's own node) has a standby"
+                ),
+            ))
+        }
+        b => b.is_some_and(|a| a.value),
+    };
     let params = match t.raw("params") {
         Some((v, span)) => Some(validate_params(doc, name, v, &span)?),
         None => None,
@@ -336,6 +352,7 @@ fn process(
         restart,
         max_restarts,
         backoff_ms,
+        standby,
         params,
         rt,
     })

@@ -489,3 +489,18 @@ fn a_bad_scenario_named_by_the_launch_file_is_named_with_its_own_line_and_key() 
     }
     let _ = std::fs::remove_dir_all(&d);
 }
+
+#[test]
+fn only_motion_has_a_standby() {
+    let ok = parse("[process.motion]\nstandby = true\n").unwrap();
+    assert!(ok.processes[0].standby);
+    assert!(!parse("[process.motion]\n").unwrap().processes[0].standby);
+    let m = fails("[process.balance]\n\nstandby = true\n", 3, "standby");
+    assert!(m.contains("only the motion layer"), "{m}");
+    fails(
+        "[process.motion]\nprogram = [\"/bin/true\"]\nstandby = true\n",
+        3,
+        "standby",
+    );
+    fails("[process.motion]\nstandby = 1\n", 2, "standby");
+}

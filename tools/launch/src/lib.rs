@@ -25,6 +25,7 @@ mod report;
 mod restart;
 pub mod rt;
 mod run;
+mod standby;
 mod status_line;
 mod supervisor;
 mod swap;

@@ -66,6 +66,8 @@ pub struct Planned {
     pub rt: super::rt::RtSpec,
     /// Its stdin gets the console's lines (the logger, `--console-stdin`).
     pub console_input: bool,
+    /// Motion: keep a hot standby of it (`standby = true`).
+    pub standby: bool,
 }
 
 impl Planned {
@@ -254,6 +256,7 @@ fn plan_one(
         wait_ready: p.name != SIMULATOR && p.wait_ready.unwrap_or(is_node),
         rt,
         console_input,
+        standby: p.standby && is_node,
     })
 }
 

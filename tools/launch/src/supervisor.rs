@@ -25,6 +25,7 @@ use super::monitor::Monitor;
 use super::output::Console;
 use super::plan::{Planned, SIMULATOR};
 use super::restart::{code_and_signal, Decision, Policy, RestartRecord};
+use super::standby::{Standby, STANDBY};
 use super::swap::{replacement, SwapJob, SwapRecord, OLD_EXIT_WAIT};
 
 /// A restart waiting for its backoff.
@@ -46,6 +47,8 @@ pub struct Supervisor {
     pending: Vec<Pending>,
     job: Option<SwapJob>,
     restart_count: BTreeMap<String, u64>,
+    /// Motion's hot standby, when the launch file asks for one.
+    standby: Option<Standby>,
     pub restarts: Vec<RestartRecord>,
     pub swaps: Vec<SwapRecord>,
 }
@@ -70,7 +73,13 @@ impl Supervisor {
                     },
                 )
             })
-            .collect();
+            .collect::<BTreeMap<_, _>>();
+        let standby = Standby::of(
+            planned,
+            policies
+                .get("motion")
+                .map_or(0, |p: &Policy| p.max_restarts),
+        );
         let control = match Server::start(instance) {
             Ok(s) => Some(s),
             Err(e) => {
@@ -90,6 +99,7 @@ impl Supervisor {
             pending: Vec::new(),
             job: None,
             restart_count: BTreeMap::new(),
+            standby,
             restarts: Vec::new(),
             swaps: Vec::new(),
         }
@@ -151,6 +161,7 @@ impl Supervisor {
         if let Some(why) = self.due_restarts(children) {
             return Some(why);
         }
+        self.keep_standby(children);
         let incoming: Vec<Incoming> = self
             .control
             .as_ref()
@@ -190,6 +201,15 @@ impl Supervisor {
                 self.fail_swap(format!("the running process died during the swap ({how})"));
             }
         }
+        if name == STANDBY {
+            children[i].retired = Some(format!("standby exited: {how}"));
+            self.console
+                .note(&format!("motion's standby (pid {pid}) exited ({how})"));
+            if let Err(e) = clean_instance(&self.instance) {
+                self.console.note(&format!("bus cleanup after {name}: {e}"));
+            }
+            return None;
+        }
         // Its last MotionState before its resources go.
         if let Some(m) = self.monitor.as_mut() {
             m.poll();
@@ -215,6 +235,14 @@ impl Supervisor {
             }
             d => d,
         };
+        if matches!(decision, Decision::Restart(_)) && name == "motion" && self.job.is_none() {
+            let live = |c: &Running| c.name == STANDBY && c.retired.is_none() && c.exit.is_none();
+            if let Some(j) = children.iter().position(live) {
+                children[i].retired = Some(format!("died: {how}; its standby took over"));
+                self.promote(children, j, pid, how, at, cycle);
+                return None;
+            }
+        }
         match decision {
             Decision::Restart(backoff) => {
                 self.console.note(&format!(
@@ -300,6 +328,78 @@ impl Supervisor {
             }
         }
         None
+    }
+
+    /// Motion (pid `old_pid`) died and its standby, child `j`, publishes in
+    /// its place from the cycle it missed: the standby becomes `motion`.
+    fn promote(
+        &mut self,
+        children: &mut [Running],
+        j: usize,
+        old_pid: u32,
+        cause: String,
+        at: Option<f64>,
+        cycle: Option<u64>,
+    ) {
+        let new_pid = children[j].child.id();
+        children[j].name = "motion".to_owned();
+        *self.restart_count.entry("motion".into()).or_default() += 1;
+        let at_text = at.map_or_else(String::new, |t| format!(" at sim time {t:.3} s"));
+        self.console.note(&format!(
+            "motion (pid {old_pid}) died{at_text}: {cause}; its standby (pid {new_pid}) took over"
+        ));
+        self.event(EVENT_RESTARTED, "motion", new_pid, old_pid, None);
+        self.restarts.push(RestartRecord {
+            process: "motion".into(),
+            at,
+            cycle,
+            cause,
+            old_pid,
+            new_pid,
+            downtime_s: 0.0,
+        });
+    }
+
+    /// Starts motion's standby when there is none and the pipeline runs
+    /// (the standby starts from a published MotionState).
+    fn keep_standby(&mut self, children: &mut Vec<Running>) {
+        let Some(sb) = self.standby.as_mut() else {
+            return;
+        };
+        let running = self
+            .monitor
+            .as_ref()
+            .is_some_and(|m| m.motion_state.is_some());
+        if self.job.is_some() || !running || !sb.may_start(Instant::now()) {
+            return;
+        }
+        let live = |c: &&Running| c.retired.is_none() && c.exit.is_none();
+        if children.iter().filter(live).any(|c| c.name == STANDBY) {
+            return;
+        }
+        let Some(motion) = children.iter().filter(live).rfind(|c| c.name == "motion") else {
+            return;
+        };
+        let watched = motion.child.id();
+        let cpus = std::thread::available_parallelism().map_or(1, |n| n.get());
+        let plan = sb.plan(watched, cpus);
+        match spawn(&plan, sb.index, &self.console, None) {
+            Ok(r) => {
+                self.console.note(&format!(
+                    "started motion's standby (pid {}) for pid {watched}",
+                    r.child.id()
+                ));
+                self.console.record(&format!(
+                    "command of {STANDBY} (pid {}): {}",
+                    r.child.id(),
+                    plan.display()
+                ));
+                children.push(r);
+            }
+            Err(e) => self
+                .console
+                .note(&format!("motion's standby failed to start: {e}")),
+        }
     }
 
     fn request(&mut self, r: Incoming, children: &mut Vec<Running>) {

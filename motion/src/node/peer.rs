@@ -1,0 +1,123 @@
+//! The other motion process a successor or a standby shadows: its outputs
+//! of cycle k, waited for.
+
+use std::time::{Duration, Instant};
+
+use anyhow::Context;
+use capstep_interfaces::bus::{Bus, BusError, Subscriber, Waiter, Wake};
+use capstep_interfaces::messages::{JointTargets, MotionState};
+
+use crate::handover::Shadow;
+use crate::standby;
+
+/// The running process's outputs, which a successor compares itself with.
+pub(super) struct Running {
+    pub(super) state: Subscriber<MotionState>,
+    targets: Subscriber<JointTargets>,
+}
+
+impl Running {
+    /// Takes what has come of its MotionState[k] and JointTargets[k] into
+    /// `ms` and `jt`; true once both have.
+    fn take(&self, k: u64, ms: &mut Option<MotionState>, jt: &mut Option<JointTargets>) -> bool {
+        if ms.is_none() {
+            *ms = self.state.take_cycle(k).unwrap_or(None);
+        }
+        if jt.is_none() {
+            *jt = self.targets.take_cycle(k).unwrap_or(None);
+        }
+        ms.is_some() && jt.is_some()
+    }
+
+    /// Subscribes to the running process's outputs and reads its last
+    /// MotionState (published within 2 s).
+    pub(super) fn join(bus: &Bus) -> anyhow::Result<(Self, MotionState)> {
+        let state = bus.subscriber::<MotionState>()?;
+        let targets = bus.subscriber::<JointTargets>()?;
+        let s = {
+            let ws = bus.waitset()?;
+            let waiter = ws.waiter(&[&state])?;
+            let s = waiter
+                .recv(&state, Duration::from_secs(2))?
+                .context("--takeover: no MotionState published within 2 s")?;
+            state.latest()?.unwrap_or(s)
+        };
+        Ok((Self { state, targets }, s))
+    }
+}
+
+/// A standby's shadowing of the process it watches.
+pub(super) struct StandingBy<'a> {
+    pub(super) shadow: Shadow,
+    pub(super) running: &'a Running,
+    /// Woken by the running process's MotionState.
+    pub(super) waiter: Waiter<'a>,
+    pub(super) watch: standby::Watch,
+    /// How long after Sensors[k] the running process's outputs may come,
+    /// and the latest it may still stand in for them ([`standby::wait`]).
+    pub(super) wait: (Duration, Duration),
+    /// The running process's generation, from its last MotionState.
+    pub(super) generation: u64,
+}
+
+impl StandingBy<'_> {
+    /// The running process's MotionState[k] and JointTargets[k], waited for
+    /// until `received` + the wait, or until the watched process is found
+    /// dead (looked for until the latest time to stand in).
+    pub(super) fn running_outputs(
+        &self,
+        k: u64,
+        received: Instant,
+    ) -> Result<(Option<MotionState>, Option<JointTargets>), BusError> {
+        let (expected, latest) = (received + self.wait.0, received + self.wait.1);
+        let (mut ms, mut jt) = (None, None);
+        loop {
+            // Dead before the cycle (its exit may have delayed the cycle
+            // itself): no wait.
+            if self.watch.dead() {
+                self.running.take(k, &mut ms, &mut jt);
+                return Ok((ms, jt));
+            }
+            // A death does not notify: look at the process every 10 ms,
+            // and every 0.2 ms once the outputs are late.
+            let now = Instant::now();
+            let slice = if now < expected {
+                expected.min(now + Duration::from_millis(10))
+            } else {
+                latest.min(now + Duration::from_micros(200))
+            };
+            let w = self
+                .waiter
+                .wait_until(slice, || Ok(self.running.take(k, &mut ms, &mut jt)))?;
+            if w != Wake::Timeout || Instant::now() >= latest {
+                return Ok((ms, jt));
+            }
+        }
+    }
+}
+
+/// A successor's shadowing: its tally and the running process's outputs.
+pub(super) struct Shadowing<'a> {
+    pub(super) shadow: Shadow,
+    pub(super) running: &'a Running,
+    /// Woken by the running process's MotionState.
+    pub(super) waiter: Waiter<'a>,
+}
+
+impl Shadowing<'_> {
+    /// The running process's MotionState[k] and JointTargets[k], waited for
+    /// at most `wait` (at least 20 ms).
+    pub(super) fn running_outputs(
+        &self,
+        k: u64,
+        wait: Duration,
+    ) -> Result<(Option<MotionState>, Option<JointTargets>), BusError> {
+        let mut ms = None;
+        let mut jt = None;
+        self.waiter
+            .wait_until(Instant::now() + wait.max(Duration::from_millis(20)), || {
+                Ok(self.running.take(k, &mut ms, &mut jt))
+            })?;
+        Ok((ms, jt))
+    }
+}
