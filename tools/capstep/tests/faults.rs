@@ -168,3 +168,68 @@ fn each_layer_killed_in_turn_is_restarted_and_the_run_goes_on() {
     assert_eq!(ev, [(1, 9), (2, 0), (1, 9), (2, 0), (1, 9), (2, 0)], "{c}");
     let _ = std::fs::remove_dir_all(&d);
 }
+
+/// Motion stopped (SIGSTOP) for longer than its standby waits for a
+/// cycle's outputs, then continued: a stopped process is alive, so the
+/// standby never publishes in its place; no cycle is published twice, and
+/// the same motion process runs on to the end.
+#[test]
+fn a_stopped_motion_process_keeps_its_cycles_from_its_standby() {
+    use nix::sys::signal::{kill, Signal};
+    use nix::unistd::Pid;
+    let d = common::dir("stop-motion");
+    let inst = format!("stopmotion-{}", std::process::id());
+    let (log, rep) = (d.join("run.mcap"), d.join("report.json"));
+    let scenario = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../scenarios/swap-pushes.toml"
+    );
+    let launch_file = concat!(env!("CARGO_MANIFEST_DIR"), "/../../launch.toml");
+    let launcher = common::spawn_lockstep_launch(
+        Some(std::path::Path::new(launch_file)),
+        &inst,
+        scenario,
+        &log,
+        &rep,
+    );
+    let k = common::cycles_in(2.0);
+    let s = wait(&inst, "the standby runs", |s| {
+        s["sim"]["k"].as_u64() >= Some(k)
+            && s["processes"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .any(|p| p["name"] == "motion-standby" && p["current"] == true)
+    });
+    let (pid, _) = current(&s, "motion");
+    let motion = Pid::from_raw(pid as i32);
+    kill(motion, Signal::SIGSTOP).unwrap();
+    // The standby waits 2 s (lockstep) for a cycle's outputs; the
+    // simulator 5 s for its targets.
+    std::thread::sleep(Duration::from_millis(3000));
+    let stopped = status(&inst).expect("status");
+    kill(motion, Signal::SIGCONT).unwrap();
+    let out = launcher.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stopped["sim"]["k"].as_u64() <= Some(k + common::cycles_in(1.0)),
+        "the run went on without motion: {stopped}"
+    );
+    let r: Value = serde_json::from_str(&std::fs::read_to_string(&rep).unwrap()).unwrap();
+    assert_eq!(r["outcome"], "completed", "{err}");
+    assert_eq!(r["restarts"], serde_json::json!([]), "{r}");
+    assert!(!err.contains("took over"), "{err}");
+    let motions: Vec<_> = r["processes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|p| p["name"] == "motion")
+        .map(|p| p["pid"].as_u64().unwrap())
+        .collect();
+    assert_eq!(motions, [pid], "{r}");
+    let c = common::continuity(&log);
+    assert_eq!(c["gaps"], serde_json::json!([]), "{c}");
+    assert_eq!(c["duplicates"], serde_json::json!([]), "{c}");
+    assert_eq!(c["swaps"], serde_json::json!([]), "{c}");
+    let _ = std::fs::remove_dir_all(&d);
+}
