@@ -334,6 +334,15 @@ fn process(
                 ),
             ))
         }
+        Some(At { value: true, line }) if restart == Restart::Never => {
+            return Err(err(
+                doc,
+                line,
+                "standby",
+                "a standby takes over as a restart: set restart = \"on-failure\" or \"always\""
+                    .into(),
+            ))
+        }
         b => b.is_some_and(|a| a.value),
     };
     let params = match t.raw("params") {

@@ -492,8 +492,10 @@ fn a_bad_scenario_named_by_the_launch_file_is_named_with_its_own_line_and_key() 
 
 #[test]
 fn only_motion_has_a_standby() {
-    let ok = parse("[process.motion]\nstandby = true\n").unwrap();
+    let ok = parse("[process.motion]\nrestart = \"on-failure\"\nstandby = true\n").unwrap();
     assert!(ok.processes[0].standby);
+    let m = fails("[process.motion]\nstandby = true\n", 2, "standby");
+    assert!(m.contains("restart"), "{m}");
     assert!(!parse("[process.motion]\n").unwrap().processes[0].standby);
     let m = fails("[process.balance]\n\nstandby = true\n", 3, "standby");
     assert!(m.contains("only the motion layer"), "{m}");
@@ -502,5 +504,9 @@ fn only_motion_has_a_standby() {
         3,
         "standby",
     );
-    fails("[process.motion]\nstandby = 1\n", 2, "standby");
+    fails(
+        "[process.motion]\nrestart = \"always\"\nstandby = 1\n",
+        3,
+        "standby",
+    );
 }
