@@ -616,14 +616,21 @@ impl<'a> Motion<'a> {
                 };
                 self.ports.state_pub.publish(&state)?;
             }
-            self.ports.targets_pub.publish(&out.targets)?;
+            if jt.is_none() {
+                let targets = JointTargets {
+                    generation,
+                    ..out.targets
+                };
+                self.ports.targets_pub.publish(&targets)?;
+            }
             tracing::warn!(
                 k,
                 dead = sb.watch.pid,
                 generation,
                 shadowed = sb.shadow.shadowed,
                 matched = sb.shadow.matched,
-                state_published = ms.is_some(),
+                its_state_came = ms.is_some(),
+                its_targets_came = jt.is_some(),
                 "standby: the running process has died: took over"
             );
             return Ok(ControlFlow::Continue(Mode::Normal));

@@ -5,7 +5,10 @@
 //! signal; its bus resources are removed at once (so that the others stop
 //! counting its publishers: motion then runs its inner loop instead of
 //! waiting for a plan), and it is restarted as its policy says. A restarted
-//! motion layer gets `--takeover-state` with the last MotionState seen.
+//! motion layer gets `--takeover-state` with the last MotionState seen;
+//! with a standby ([`super::standby`]), the standby, which has already
+//! published the cycle motion died in, becomes motion and a new standby is
+//! started.
 
 use std::collections::BTreeMap;
 use std::sync::Arc;
