@@ -67,6 +67,22 @@ impl Standby {
     }
 }
 
+impl Standby {
+    /// Puts a promoted standby (pid) where motion runs: motion's priority
+    /// and CPUs, for each of its threads. Returns the warnings.
+    pub fn to_motions_place(&self, pid: u32) -> Vec<String> {
+        let tids: Vec<u32> = std::fs::read_dir(format!("/proc/{pid}/task"))
+            .map(|d| {
+                d.filter_map(|e| e.ok()?.file_name().to_str()?.parse().ok())
+                    .collect()
+            })
+            .unwrap_or_else(|_| vec![pid]);
+        tids.into_iter()
+            .flat_map(|tid| super::rt::apply(&self.motion.rt, tid))
+            .collect()
+    }
+}
+
 /// The standby's scheduling: motion's priority and mlock, on the CPUs that
 /// motion's `cpus` leave free (so that it never delays the chain), or on
 /// motion's own when none are left.

@@ -346,6 +346,12 @@ impl Supervisor {
     ) {
         let new_pid = children[j].child.id();
         children[j].name = "motion".to_owned();
+        // Back on the chain's CPUs: the next standby takes the free ones.
+        if let Some(sb) = &self.standby {
+            for w in sb.to_motions_place(new_pid) {
+                self.console.note(&format!("motion (pid {new_pid}): {w}"));
+            }
+        }
         *self.restart_count.entry("motion".into()).or_default() += 1;
         let at_text = at.map_or_else(String::new, |t| format!(" at sim time {t:.3} s"));
         self.console.note(&format!(
