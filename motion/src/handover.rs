@@ -224,17 +224,33 @@ pub fn send(publisher: &Publisher<Handover>, msg: &Handover) -> anyhow::Result<(
     Ok(())
 }
 
-/// True while process `pid` exists and is not a zombie.
+/// Whether process `pid` runs (or is stopped): `/proc/PID/stat` exists, its
+/// state is not Z (zombie) or X (dead), and it is not exiting (PF_EXITING
+/// in its flags: the kernel sets it first when a SIGKILL is handled, while
+/// the exit itself may take milliseconds). Linux only.
 pub fn process_alive(pid: u32) -> bool {
-    std::fs::read_to_string(format!("/proc/{pid}/stat"))
-        .map(|s| {
-            !s.rsplit(')')
-                .next()
-                .unwrap_or("")
-                .trim_start()
-                .starts_with('Z')
-        })
-        .unwrap_or(false)
+    match std::fs::read_to_string(format!("/proc/{pid}/stat")) {
+        Ok(stat) => stat_alive(&stat),
+        Err(_) => false,
+    }
+}
+
+/// PF_EXITING of the kernel's task flags (include/linux/sched.h).
+const PF_EXITING: u64 = 0x4;
+
+/// The state is the first field after the command name, which is in
+/// parentheses and may itself hold spaces and parentheses; the flags are
+/// the seventh.
+fn stat_alive(stat: &str) -> bool {
+    let Some(i) = stat.rfind(')') else {
+        return false;
+    };
+    let fields: Vec<&str> = stat[i + 1..].split_whitespace().collect();
+    let exiting = fields
+        .get(6)
+        .and_then(|f| f.parse::<u64>().ok())
+        .is_none_or(|flags| flags & PF_EXITING != 0);
+    !exiting && !matches!(fields.first(), Some(&"Z") | Some(&"X") | Some(&"x") | None)
 }
 
 #[cfg(test)]
@@ -342,5 +358,55 @@ mod tests {
     fn own_process_is_alive_and_pid_zero_is_not_a_process() {
         assert!(process_alive(std::process::id()));
         assert!(!process_alive(u32::MAX));
+    }
+
+    #[test]
+    fn the_state_and_flags_are_read_after_the_name() {
+        assert!(stat_alive("42 (capstep) S 1 42 42 0 -1 4194560 0"));
+        assert!(stat_alive("42 (a) b) T 1 42 42 0 -1 4194560 0"));
+        assert!(!stat_alive("42 (cap step) Z 1 42 42 0 -1 4194560"));
+        assert!(!stat_alive("42 (x) X 1 42 42 0 -1 0"));
+        // Running, but PF_EXITING: a SIGKILL is being handled.
+        assert!(!stat_alive("42 (capstep) R 1 42 42 0 -1 4194564 0"));
+        assert!(!stat_alive("42 (capstep) S 1 42"));
+        assert!(!stat_alive("garbage"));
+    }
+
+    #[test]
+    fn this_process_is_alive_and_a_reaped_child_is_not() {
+        assert!(process_alive(std::process::id()));
+        let mut child = std::process::Command::new("true").spawn().unwrap();
+        let pid = child.id();
+        child.wait().unwrap();
+        assert!(!process_alive(pid));
+    }
+
+    #[test]
+    fn a_zombie_is_dead_and_a_stopped_process_alive() {
+        let mut child = std::process::Command::new("sleep")
+            .arg("5")
+            .spawn()
+            .unwrap();
+        let pid = child.id();
+        assert!(process_alive(pid));
+        // Stopped (SIGSTOP) is alive: a stall is not a death.
+        signal(pid, "-STOP");
+        assert!(process_alive(pid));
+        signal(pid, "-KILL");
+        // Not reaped yet: a zombie.
+        let t0 = std::time::Instant::now();
+        while process_alive(pid) && t0.elapsed() < Duration::from_secs(2) {
+            std::thread::sleep(Duration::from_millis(1));
+        }
+        assert!(!process_alive(pid));
+        child.wait().unwrap();
+    }
+
+    fn signal(pid: u32, sig: &str) {
+        let st = std::process::Command::new("kill")
+            .args([sig, &pid.to_string()])
+            .status()
+            .unwrap();
+        assert!(st.success());
     }
 }
