@@ -25,15 +25,61 @@ fn status(inst: &str) -> Option<Value> {
         .flatten()
 }
 
-/// The current process `name` of the run: (pid, restarts).
-fn current(s: &Value, name: &str) -> (u64, u64) {
+/// The current process `name` of the run, if there is one.
+fn find_current<'a>(s: &'a Value, name: &str) -> Option<&'a Value> {
     s["processes"]
         .as_array()
         .unwrap()
         .iter()
         .find(|p| p["name"] == name && p["current"] == true)
+}
+
+/// The current process `name` of the run: (pid, restarts).
+fn current(s: &Value, name: &str) -> (u64, u64) {
+    find_current(s, name)
         .map(|p| (p["pid"].as_u64().unwrap(), p["restarts"].as_u64().unwrap()))
         .unwrap_or_else(|| panic!("no current {name}: {s}"))
+}
+
+/// The pid of motion's current standby, if one runs.
+fn standby_pid(s: &Value) -> Option<u64> {
+    find_current(s, "motion-standby").and_then(|p| p["pid"].as_u64())
+}
+
+/// A lockstep walk with pushes (swap-pushes.toml, 20 s) with the shipped
+/// launch file, which restarts the three layers on failure and keeps a
+/// standby of motion.
+struct Walk {
+    dir: std::path::PathBuf,
+    inst: String,
+    log: std::path::PathBuf,
+    report: std::path::PathBuf,
+    launcher: std::process::Child,
+}
+
+fn start_walk(tag: &str) -> Walk {
+    let dir = common::dir(tag);
+    let inst = format!("{tag}-{}", std::process::id());
+    let (log, report) = (dir.join("run.mcap"), dir.join("report.json"));
+    let scenario = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../scenarios/swap-pushes.toml"
+    );
+    let launch_file = concat!(env!("CARGO_MANIFEST_DIR"), "/../../launch.toml");
+    let launcher = common::spawn_lockstep_launch(
+        Some(std::path::Path::new(launch_file)),
+        &inst,
+        scenario,
+        &log,
+        &report,
+    );
+    Walk {
+        dir,
+        inst,
+        log,
+        report,
+        launcher,
+    }
 }
 
 /// Waits until `ok(status)` holds.
@@ -50,23 +96,13 @@ fn wait(inst: &str, what: &str, ok: impl Fn(&Value) -> bool) -> Value {
 
 #[test]
 fn each_layer_killed_in_turn_is_restarted_and_the_run_goes_on() {
-    let d = common::dir("faults");
-    let inst = format!("faults-{}", std::process::id());
-    let log = d.join("run.mcap");
-    let rep = d.join("report.json");
-    let scenario = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../../scenarios/swap-pushes.toml"
-    );
-    // The shipped launch file: it restarts the three layers on failure.
-    let launch_file = concat!(env!("CARGO_MANIFEST_DIR"), "/../../launch.toml");
-    let launcher = common::spawn_lockstep_launch(
-        Some(std::path::Path::new(launch_file)),
-        &inst,
-        scenario,
-        &log,
-        &rep,
-    );
+    let Walk {
+        dir: d,
+        inst,
+        log,
+        report: rep,
+        launcher,
+    } = start_walk("faults");
     let mut killed = Vec::new();
     // Each kill 1 s after a push of swap-pushes.toml (3.8, 6.3, 8.8 s) and
     // 1.5 s before the next: a push while the estimator is down meets a
@@ -79,14 +115,8 @@ fn each_layer_killed_in_turn_is_restarted_and_the_run_goes_on() {
         let (pid, _) = current(&s, layer);
         // Motion's hot standby (`standby = true`) is what replaces it.
         let standby = (layer == "motion").then(|| {
-            let s = wait(&inst, "motion's standby runs", |s| {
-                s["processes"]
-                    .as_array()
-                    .unwrap()
-                    .iter()
-                    .any(|p| p["name"] == "motion-standby" && p["current"] == true)
-            });
-            current(&s, "motion-standby").0
+            let s = wait(&inst, "motion's standby runs", |s| standby_pid(s).is_some());
+            standby_pid(&s).unwrap()
         });
         nix::sys::signal::kill(
             nix::unistd::Pid::from_raw(pid as i32),
@@ -100,11 +130,7 @@ fn each_layer_killed_in_turn_is_restarted_and_the_run_goes_on() {
             assert_eq!(current(&s, "motion").0, standby, "{s}");
             // And a new standby is started for it.
             let s = wait(&inst, "a new standby", |s| {
-                s["processes"].as_array().unwrap().iter().any(|p| {
-                    p["name"] == "motion-standby"
-                        && p["current"] == true
-                        && p["pid"].as_u64() != Some(standby)
-                })
+                standby_pid(s).is_some_and(|p| p != standby)
             });
             assert_eq!(current(&s, "motion").0, standby, "{s}");
         }
@@ -177,29 +203,16 @@ fn each_layer_killed_in_turn_is_restarted_and_the_run_goes_on() {
 fn a_stopped_motion_process_keeps_its_cycles_from_its_standby() {
     use nix::sys::signal::{kill, Signal};
     use nix::unistd::Pid;
-    let d = common::dir("stop-motion");
-    let inst = format!("stopmotion-{}", std::process::id());
-    let (log, rep) = (d.join("run.mcap"), d.join("report.json"));
-    let scenario = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../../scenarios/swap-pushes.toml"
-    );
-    let launch_file = concat!(env!("CARGO_MANIFEST_DIR"), "/../../launch.toml");
-    let launcher = common::spawn_lockstep_launch(
-        Some(std::path::Path::new(launch_file)),
-        &inst,
-        scenario,
-        &log,
-        &rep,
-    );
+    let Walk {
+        dir: d,
+        inst,
+        log,
+        report: rep,
+        launcher,
+    } = start_walk("stopmotion");
     let k = common::cycles_in(2.0);
     let s = wait(&inst, "the standby runs", |s| {
-        s["sim"]["k"].as_u64() >= Some(k)
-            && s["processes"]
-                .as_array()
-                .unwrap()
-                .iter()
-                .any(|p| p["name"] == "motion-standby" && p["current"] == true)
+        s["sim"]["k"].as_u64() >= Some(k) && standby_pid(s).is_some()
     });
     let (pid, _) = current(&s, "motion");
     let motion = Pid::from_raw(pid as i32);

@@ -52,6 +52,11 @@ impl Running {
         self.exit.is_some()
     }
 
+    /// Still its slot's process and not seen to exit.
+    pub fn is_live(&self) -> bool {
+        self.retired.is_none() && self.exit.is_none()
+    }
+
     /// Its exit for the report.
     pub fn record(&self) -> ProcessExit {
         let mut e = ProcessExit::new(&self.name, self.child.id(), self.exit, self.stopped);

@@ -239,8 +239,10 @@ impl Supervisor {
             d => d,
         };
         if matches!(decision, Decision::Restart(_)) && name == "motion" && self.job.is_none() {
-            let live = |c: &Running| c.name == STANDBY && c.retired.is_none() && c.exit.is_none();
-            if let Some(j) = children.iter().position(live) {
+            if let Some(j) = children
+                .iter()
+                .position(|c| c.name == STANDBY && c.is_live())
+            {
                 children[i].retired = Some(format!("died: {how}; its standby took over"));
                 self.promote(children, j, pid, how, at, cycle);
                 return None;
@@ -382,11 +384,10 @@ impl Supervisor {
         if self.job.is_some() || !running || !sb.may_start(Instant::now()) {
             return;
         }
-        let live = |c: &&Running| c.retired.is_none() && c.exit.is_none();
-        if children.iter().filter(live).any(|c| c.name == STANDBY) {
+        if children.iter().any(|c| c.name == STANDBY && c.is_live()) {
             return;
         }
-        let Some(motion) = children.iter().filter(live).rfind(|c| c.name == "motion") else {
+        let Some(motion) = children.iter().rfind(|c| c.name == "motion" && c.is_live()) else {
             return;
         };
         let watched = motion.child.id();
