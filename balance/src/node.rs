@@ -6,6 +6,7 @@ use capstep_interfaces::bus::node::{self, Task};
 use capstep_interfaces::bus::{Bus, BusError, InstanceName, Subscriber, DEFAULT_INSTANCE};
 use capstep_interfaces::config::params_from_json;
 use capstep_interfaces::messages::{Command, State, StepPlan};
+use capstep_interfaces::scenario::DelayFaults;
 
 use crate::controller::Balance;
 use crate::layer::BalanceLayer;
@@ -27,6 +28,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let params: Params = params_from_json(args.params_json.as_deref()).context("--params-json")?;
     let balance = Balance::new(params).map_err(|e| anyhow!("balance params: {e}"))?;
     let layer = BalanceLayer::new(balance);
+    let delay = DelayFaults::from_env().map_err(|e| anyhow!(e))?;
     let bus = Bus::open(&InstanceName::new(&args.instance)?, "balance")?;
     node::run(
         &bus,
@@ -34,6 +36,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             layer,
             law: params.law,
         },
+        &delay,
     )?;
     Ok(())
 }

@@ -6,6 +6,7 @@ use capstep_interfaces::bus::node::{self, Task};
 use capstep_interfaces::bus::{Bus, BusError, InstanceName, DEFAULT_INSTANCE};
 use capstep_interfaces::config::params_from_json;
 use capstep_interfaces::messages::{Sensors, State};
+use capstep_interfaces::scenario::DelayFaults;
 use capstep_model::robot::Robot;
 
 use crate::{Estimator, Params};
@@ -26,8 +27,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let params: Params = params_from_json(args.params_json.as_deref()).context("--params-json")?;
     let mut estimator =
         Estimator::new(Robot::builtin(), params).map_err(|e| anyhow!("estimator params: {e}"))?;
+    let delay = DelayFaults::from_env().map_err(|e| anyhow!(e))?;
     let bus = Bus::open(&InstanceName::new(&args.instance)?, "estimator")?;
-    node::run(&bus, &mut estimator)?;
+    node::run(&bus, &mut estimator, &delay)?;
     Ok(())
 }
 

@@ -196,3 +196,12 @@ pub fn nodes(instance: &InstanceName) -> Result<Vec<NodeInfo>, BusError> {
 
 #[cfg(test)]
 mod tests;
+
+/// CLOCK_MONOTONIC now, ns (the clock of [`crate::Header::stamp_ns`]); 0 if
+/// the clock cannot be read.
+pub fn monotonic_ns() -> u64 {
+    use iceoryx2_bb_posix::clock::{ClockType, Time};
+    Time::now_with_clock(ClockType::Monotonic)
+        .map(|t| t.seconds() * 1_000_000_000 + u64::from(t.nanoseconds()))
+        .unwrap_or(0)
+}

@@ -372,6 +372,10 @@ pub const HANDOVER_ACTIVE: u8 = 3;
 /// The running process resumed publishing at cycle `k` (the successor did
 /// not take over); the successor must exit.
 pub const HANDOVER_ABORT: u8 = 4;
+/// Motion's standby killed the process it watches, whose JointTargets[k]
+/// had not come by the standby's deadline (realtime), and published cycle
+/// `k` in its place: `pid` is the standby's.
+pub const HANDOVER_FENCED: u8 = 5;
 
 /// The hot-swap handshake between two motion processes (see
 /// `capstep_motion::node`): never both, never neither, publish a cycle's
@@ -380,8 +384,8 @@ pub const HANDOVER_ABORT: u8 = 4;
 #[cfg_attr(feature = "bus", derive(ZeroCopySend), type_name("capstep::Handover"))]
 #[repr(C)]
 pub struct Handover {
-    /// [`HANDOVER_READY`], [`HANDOVER_ACCEPT`], [`HANDOVER_ACTIVE`] or
-    /// [`HANDOVER_ABORT`].
+    /// [`HANDOVER_READY`], [`HANDOVER_ACCEPT`], [`HANDOVER_ACTIVE`],
+    /// [`HANDOVER_ABORT`] or [`HANDOVER_FENCED`].
     pub phase: u8,
     /// Generation of the successor (the running process's + 1).
     pub generation: u64,
@@ -395,6 +399,8 @@ pub struct Handover {
     pub matched: u32,
     /// READY: largest |q_shadow − q_running| over the shadowed cycles, rad.
     pub dq_max: f64,
+    /// FENCED: how long after Sensors[k] the standby fenced, s.
+    pub late_s: f64,
 }
 
 impl Message for Handover {
@@ -409,6 +415,12 @@ pub const EVENT_RESTARTED: u8 = 2;
 pub const EVENT_SWAPPED: u8 = 3;
 /// A hot-swap failed; the running process kept running.
 pub const EVENT_SWAP_FAILED: u8 = 4;
+/// The watchdog found `pid` stalled (no output for `watchdog_cycles`
+/// periods) and killed it; [`EVENT_EXITED`] follows.
+pub const EVENT_STALLED: u8 = 5;
+/// A scenario's `[[process_fault]]` was applied to `pid` (`code`: 1 stall,
+/// 2 kill, 3 delay).
+pub const EVENT_FAULT: u8 = 6;
 
 /// What the launcher saw happen to its processes, for the log
 /// (`/capstep/events`): a restart's gap is marked by EXITED … RESTARTED.
@@ -422,8 +434,8 @@ pub const EVENT_SWAP_FAILED: u8 = 4;
 pub struct ProcessEvent {
     /// The last cycle the launcher had seen (Sensors) when it happened.
     pub header: Header,
-    /// [`EVENT_EXITED`], [`EVENT_RESTARTED`], [`EVENT_SWAPPED`] or
-    /// [`EVENT_SWAP_FAILED`].
+    /// [`EVENT_EXITED`], [`EVENT_RESTARTED`], [`EVENT_SWAPPED`],
+    /// [`EVENT_SWAP_FAILED`], [`EVENT_STALLED`] or [`EVENT_FAULT`].
     pub kind: u8,
     /// The process's name in the launch file, UTF-8, NUL-padded.
     pub process: [u8; 16],

@@ -21,6 +21,13 @@
 //! cycles = 5                            # >= 1
 //! value = nan                           # any float (nan, inf, -inf, -0.0) or "NaN:0x<16 hex>"
 //! fields = ["q", "imu"]                 # optional, default all: q qd imu gyro accel foot_force
+//!
+//! [[process_fault]]                     # a process stopped, killed or slowed (by the launcher)
+//! at = 6.0                              # s, in [0, duration]
+//! process = "balance"                   # estimator | balance | motion | simulator | logger
+//! kind = "stall"                        # "stall" (SIGSTOP, SIGCONT after duration) | "kill" | "delay"
+//! duration = 5.0                        # stall, delay: s (> 0); a stall's is wall time
+//! # delay_ms = 7.5                      # delay only: each output this late, ms
 //! ```
 //!
 //! A push with `phase` is timed by the gait instead of the clock: at the first
@@ -36,6 +43,8 @@
 //!
 //! `[[sensor_fault]]` tables replace sensor readings by NaN, ±∞ or another
 //! value for a few cycles (see [`SensorFault`] for the keys).
+//! `[[process_fault]]` tables are carried out by the launcher; the
+//! simulator reads and ignores them (see [`ProcessFault`]).
 //!
 //! Before the first velocity segment V = 0. Segments, pushes and sensor
 //! faults must each be listed in the order of their times. Every number is
@@ -47,7 +56,9 @@ use std::path::Path;
 use crate::config::{ConfigError, Table, TomlDoc};
 
 mod faults;
+mod process_faults;
 pub use faults::{FaultFields, SensorFault};
+pub use process_faults::{DelayFaults, ProcessFault, ProcessFaultKind, DELAYABLE, PROCESSES};
 
 /// A velocity command V that holds from `at` until the next segment.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -114,6 +125,8 @@ pub struct Scenario {
     pub pushes: Vec<ScheduledPush>,
     /// Sensor readings replaced for a few cycles ([`SensorFault`]).
     pub sensor_faults: Vec<SensorFault>,
+    /// Processes stopped, killed or slowed ([`ProcessFault`]).
+    pub process_faults: Vec<ProcessFault>,
 }
 
 impl Scenario {
@@ -125,6 +138,7 @@ impl Scenario {
             velocity: Vec::new(),
             pushes: Vec::new(),
             sensor_faults: Vec::new(),
+            process_faults: Vec::new(),
         }
     }
 
@@ -200,6 +214,12 @@ impl Scenario {
             sensor_faults.push(faults::parse(&mut t, duration, previous)?);
             t.finish()?;
         }
+        let mut process_faults = Vec::new();
+        for mut t in root.tables("process_fault")? {
+            let previous = process_faults.last().map(|f: &ProcessFault| f.at);
+            process_faults.push(process_faults::parse(&mut t, duration, previous)?);
+            t.finish()?;
+        }
         root.finish()?;
         Ok(Self {
             description: description.unwrap_or_default(),
@@ -207,6 +227,7 @@ impl Scenario {
             velocity,
             pushes,
             sensor_faults,
+            process_faults,
         })
     }
 

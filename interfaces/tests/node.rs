@@ -1,14 +1,20 @@
 //! The node runner on a real bus, in its own test process (a stop request
 //! is process-wide): each input is processed and its output published in
 //! order; a stop request ends the loop within [`node::RECHECK`] and calls
-//! `stop`.
+//! `stop`. A delay fault holds the outputs of its window back.
 
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
 use capstep_interfaces::bus::node::{self, Task};
-use capstep_interfaces::bus::{request_stop, Bus, BusError, InstanceName, Subscriber};
+use capstep_interfaces::bus::{
+    monotonic_ns, request_stop, Bus, BusError, InstanceName, Subscriber,
+};
+use capstep_interfaces::scenario::DelayFaults;
 use capstep_interfaces::{Command, Header, Sensors, State};
+
+/// Cycles at t = k · 10 ms; cycles 3 and 4 are answered 30 ms late.
+const DELAY: &str = "0.03,1.0,30";
 
 /// Sensors[k] → State[k] with the cycle's commanded V in `c`.
 struct Echo {
@@ -58,7 +64,8 @@ fn runs_every_cycle_in_order_and_stops() {
                 processed: 0,
                 stopped: false,
             };
-            node::run(&bus, &mut task).map(|()| (task.processed, task.stopped))
+            let delay = DelayFaults::decode(DELAY).unwrap();
+            node::run(&bus, &mut task, &delay).map(|()| (task.processed, task.stopped))
         })
     };
     let bus = Bus::open(&instance, "test").unwrap();
@@ -71,7 +78,8 @@ fn runs_every_cycle_in_order_and_stops() {
     for k in 0..5u64 {
         let header = Header {
             k,
-            ..Header::default()
+            t: k as f64 * 0.01,
+            stamp_ns: monotonic_ns(),
         };
         let v = [k as f64, 1.0, 2.0];
         command.publish(&Command { header, v }).unwrap();
@@ -84,7 +92,11 @@ fn runs_every_cycle_in_order_and_stops() {
         let out = waiter
             .recv_cycle(&state, k, Duration::from_secs(5))
             .unwrap();
+        let late_ms = (monotonic_ns() - header.stamp_ns) as f64 * 1e-6;
         assert_eq!(out.expect("State[k]").c, [k as f64, 1.0, 2.0, 0.0]);
+        if k >= 3 {
+            assert!(late_ms >= 30.0, "cycle {k} answered after {late_ms} ms");
+        }
     }
     let t0 = Instant::now();
     request_stop();

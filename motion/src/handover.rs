@@ -135,6 +135,7 @@ impl Shadow {
             shadowed: self.shadowed,
             matched: self.matched,
             dq_max: self.dq_max,
+            late_s: 0.0,
         }
     }
 

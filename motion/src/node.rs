@@ -30,15 +30,16 @@ use std::time::{Duration, Instant};
 use anyhow::{bail, Context};
 use capstep_balance::controller::Balance;
 use capstep_balance::params::Params as BalanceParams;
-use capstep_interfaces::bus::node::next_input;
+use capstep_interfaces::bus::node::{self, next_input};
 use capstep_interfaces::bus::{
     Bus, BusError, InstanceName, Publisher, Subscriber, Waiter, Wake, DEFAULT_INSTANCE,
 };
 use capstep_interfaces::config::params_from_json;
 use capstep_interfaces::messages::{
     Command, Handover, JointTargets, LogAck, MotionState, Sensors, State, StepPlan, HANDOVER_ABORT,
-    HANDOVER_ACCEPT, HANDOVER_ACTIVE,
+    HANDOVER_ACCEPT, HANDOVER_ACTIVE, HANDOVER_FENCED,
 };
+use capstep_interfaces::scenario::DelayFaults;
 use capstep_model::robot::Robot;
 
 use crate::handover::{self, Answer, Release, Shadow, Successor};
@@ -124,6 +125,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             waiter: rws.waiter(&[&running.state])?,
             watch: standby::Watch { pid },
             generation: generation.saturating_sub(1),
+            fence: args.realtime,
             wait: if args.realtime {
                 standby::wait(dt, args.plan_deadline)
             } else {
@@ -151,6 +153,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         last_k: from,
         restarted_from: args.takeover_state.as_ref().and(from),
         received: Instant::now(),
+        delay: DelayFaults::from_env().map_err(|e| anyhow::anyhow!(e))?,
     };
     tracing::info!(instance = %instance.as_str(), open_loop = params.open_loop, generation, "motion ready");
     motion.run(mode)
@@ -305,6 +308,8 @@ struct Motion<'a> {
     restarted_from: Option<u64>,
     /// When this cycle's Sensors arrived.
     received: Instant,
+    /// A scenario's `delay` faults of this process.
+    delay: DelayFaults,
 }
 
 impl<'a> Motion<'a> {
@@ -599,7 +604,7 @@ impl<'a> Motion<'a> {
         while let Ok(Some(h)) = self.ports.handover_sub.try_recv() {
             sb.watch.follow(&h);
         }
-        let (ms, jt) = sb.running_outputs(k, self.received)?;
+        let (ms, jt, fenced) = sb.running_outputs(k, self.received)?;
         if let Some(m) = &ms {
             sb.generation = m.generation;
         }
@@ -633,6 +638,16 @@ impl<'a> Motion<'a> {
                 its_targets_came = jt.is_some(),
                 "standby: the running process has died: took over"
             );
+            if let Some(late) = fenced {
+                // For the supervisor's record: why motion died.
+                handover::send(
+                    &self.ports.handover_pub,
+                    &Handover {
+                        late_s: late.as_secs_f64(),
+                        ..handover::message(HANDOVER_FENCED, generation, k)
+                    },
+                )?;
+            }
             return Ok(ControlFlow::Continue(Mode::Normal));
         }
         sb.shadow
@@ -644,6 +659,7 @@ impl<'a> Motion<'a> {
     /// JointTargets[k] (the lockstep simulator, for the gait report) then
     /// finds MotionState[k] too.
     fn publish(&self, out: &MotionOutput) -> anyhow::Result<()> {
+        node::hold(&self.delay, &out.targets.header);
         self.ports.state_pub.publish(&out.state)?;
         self.ports.targets_pub.publish(&out.targets)?;
         Ok(())

@@ -7,6 +7,12 @@
 //!
 //! The process it watches is the one it was started for, and after a hot
 //! swap the successor that sent ACTIVE.
+//!
+//! In realtime a process that has not published a cycle by the standby's
+//! deadline has broken its contract (stopped, hung, far too slow): the
+//! standby fences it (SIGKILL), and once it is dead publishes in its place,
+//! so a stalled motion layer costs no deadline. The kill is what keeps the
+//! rule: a fenced process never publishes again.
 
 use std::time::Duration;
 
@@ -44,6 +50,14 @@ impl Watch {
     /// ([`process_alive`]).
     pub fn dead(&self) -> bool {
         !process_alive(self.pid)
+    }
+
+    /// Kills the watched process (SIGKILL).
+    pub fn fence(&self) -> Result<(), String> {
+        use nix::sys::signal::{kill, Signal};
+        use nix::unistd::Pid;
+        let pid = i32::try_from(self.pid).map_err(|_| format!("pid {} out of range", self.pid))?;
+        kill(Pid::from_raw(pid), Signal::SIGKILL).map_err(|e| format!("kill {pid}: {e}"))
     }
 }
 

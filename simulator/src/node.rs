@@ -97,14 +97,7 @@ pub enum NodeError {
     Report { path: String, reason: String },
 }
 
-/// CLOCK_MONOTONIC now, ns (the clock of `Header::stamp_ns`); 0 if the clock
-/// cannot be read.
-pub fn monotonic_ns() -> u64 {
-    use iceoryx2_bb_posix::clock::{ClockType, Time};
-    Time::now_with_clock(ClockType::Monotonic)
-        .map(|t| t.seconds() * 1_000_000_000 + u64::from(t.nanoseconds()))
-        .unwrap_or(0)
-}
+pub use capstep_interfaces::bus::monotonic_ns;
 
 fn seconds(flag: &'static str, v: f64) -> Result<Duration, NodeError> {
     Duration::try_from_secs_f64(v).map_err(|_| NodeError::Flag {

@@ -4,6 +4,10 @@
 //! k, hands it to [`Task::process`] and publishes the output, and calls
 //! [`Task::stop`] once a stop is requested (SIGINT/SIGTERM).
 //!
+//! A scenario's `delay` fault ([`DelayFaults`]) is applied here: the output
+//! of a cycle in its window is published `delay_ms` after the cycle's
+//! Sensors were ([`hold`]).
+//!
 //! ```no_run
 //! use capstep_interfaces::bus::node::{self, Task};
 //! use capstep_interfaces::bus::{Bus, BusError, InstanceName};
@@ -25,14 +29,15 @@
 //!
 //! # fn main() -> Result<(), BusError> {
 //! let bus = Bus::open(&InstanceName::default(), "estimator")?;
-//! node::run(&bus, &mut Echo)
+//! node::run(&bus, &mut Echo, &Default::default())
 //! # }
 //! ```
 
 use std::time::Duration;
 
-use super::{stop, Bus, BusError, Subscriber, Waiter};
-use crate::messages::Message;
+use super::{stop, Bus, BusError, HasHeader, Subscriber, Waiter};
+use crate::messages::{Header, Message};
+use crate::scenario::DelayFaults;
 
 /// How often a wait for the next input re-checks for a stop request.
 pub const RECHECK: Duration = Duration::from_secs(1);
@@ -58,8 +63,11 @@ pub trait Task {
 }
 
 /// Runs `task` on `bus` until a stop is requested: every input received is
-/// processed and its output published, in order.
-pub fn run<T: Task>(bus: &Bus, task: &mut T) -> Result<(), BusError> {
+/// processed and its output published, in order (late by `delay`'s faults).
+pub fn run<T: Task>(bus: &Bus, task: &mut T, delay: &DelayFaults) -> Result<(), BusError>
+where
+    T::Input: HasHeader,
+{
     let input = bus.subscriber::<T::Input>()?;
     let ports = task.start(bus)?;
     let output = bus.publisher::<T::Output>()?;
@@ -67,7 +75,9 @@ pub fn run<T: Task>(bus: &Bus, task: &mut T) -> Result<(), BusError> {
     let waiter = ws.waiter(&[&input])?;
     task.ready(bus);
     while let Some(msg) = next_input(&waiter, &input)? {
-        output.publish(&task.process(&ports, &msg))?;
+        let out = task.process(&ports, &msg);
+        hold(delay, msg.header());
+        output.publish(&out)?;
     }
     task.stop(&ports);
     Ok(())
@@ -85,4 +95,18 @@ pub fn next_input<T: Message>(
         }
     }
     Ok(None)
+}
+
+/// A `delay` fault: sleeps until `delay_ms` after the cycle's Sensors were
+/// published (`header.stamp_ns`), if the cycle is in a fault's window. Late
+/// by the delay, not by the sum of the delays of the cycles before it.
+pub fn hold(delay: &DelayFaults, header: &Header) {
+    let Some(d) = delay.delay_at(header.t) else {
+        return;
+    };
+    let due = header.stamp_ns.saturating_add(d.as_nanos() as u64);
+    let now = super::monotonic_ns();
+    if due > now {
+        std::thread::sleep(Duration::from_nanos(due - now));
+    }
 }

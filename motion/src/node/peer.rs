@@ -46,6 +46,11 @@ impl Running {
     }
 }
 
+/// What a standby saw of the running process's cycle: its MotionState and
+/// JointTargets as far as they came, and when (after its Sensors) the
+/// standby fenced it, if it did.
+pub(super) type Outputs = (Option<MotionState>, Option<JointTargets>, Option<Duration>);
+
 /// A standby's shadowing of the process it watches.
 pub(super) struct StandingBy<'a> {
     pub(super) shadow: Shadow,
@@ -58,29 +63,46 @@ pub(super) struct StandingBy<'a> {
     pub(super) wait: (Duration, Duration),
     /// The running process's generation, from its last MotionState.
     pub(super) generation: u64,
+    /// Realtime: fence a process whose outputs are late ([`standby`]).
+    pub(super) fence: bool,
 }
 
 impl StandingBy<'_> {
     /// The running process's MotionState[k] and JointTargets[k], waited for
     /// until `received` + the wait, or until the watched process is found
-    /// dead (looked for until the latest time to stand in).
+    /// dead (looked for until the latest time to stand in). True as well if
+    /// this call fenced it: how long after `received`.
     pub(super) fn running_outputs(
         &self,
         k: u64,
         received: Instant,
-    ) -> Result<(Option<MotionState>, Option<JointTargets>), BusError> {
+    ) -> Result<Outputs, BusError> {
         let (expected, latest) = (received + self.wait.0, received + self.wait.1);
         let (mut ms, mut jt) = (None, None);
+        let mut fenced = None;
         loop {
             // Dead before the cycle (its exit may have delayed the cycle
             // itself): no wait.
             if self.watch.dead() {
                 self.running.take(k, &mut ms, &mut jt);
-                return Ok((ms, jt));
+                return Ok((ms, jt, fenced));
+            }
+            let now = Instant::now();
+            if self.fence && fenced.is_none() && now >= expected && jt.is_none() {
+                match self.watch.fence() {
+                    Ok(()) => {
+                        fenced = Some(now - received);
+                        tracing::warn!(
+                            k,
+                            pid = self.watch.pid,
+                            "standby: JointTargets[k] late: fenced the running process (SIGKILL)"
+                        );
+                    }
+                    Err(e) => tracing::warn!(k, "standby: cannot fence the running process: {e}"),
+                }
             }
             // A death does not notify: look at the process every 10 ms,
             // and every 0.2 ms once the outputs are late.
-            let now = Instant::now();
             let slice = if now < expected {
                 expected.min(now + Duration::from_millis(10))
             } else {
@@ -90,7 +112,7 @@ impl StandingBy<'_> {
                 .waiter
                 .wait_until(slice, || Ok(self.running.take(k, &mut ms, &mut jt)))?;
             if w != Wake::Timeout || Instant::now() >= latest {
-                return Ok((ms, jt));
+                return Ok((ms, jt, fenced));
             }
         }
     }

@@ -78,6 +78,8 @@ fn bad_launch_files_exit_2_with_file_line_key_and_start_nothing() {
         (format!("control_hz = 0\n{m}"), 1, "control_hz"), // rate <= 0
         (format!("\nphysics_hz = nan\n{m}"), 2, "physics_hz"), // NaN rate
         (format!("duration = -3.0\n{m}"), 1, "duration"), // negative duration
+        (format!("watchdog_cycles = 2.5\n{m}"), 1, "watchdog_cycles"), // not a count
+        (format!("watchdog_cycles = 5000\n{m}"), 1, "watchdog_cycles"), // too many
         (
             format!("{m}[process.b]\nprogram = \"capstep-no-such-program\"\n"),
             4,
@@ -154,6 +156,31 @@ fn bad_scenarios_exit_2_naming_the_scenario_file_line_and_key() {
             "duration = 5\n[[sensor_fault]]\nat = 1\ncycles = 2\nvalue = \"x\"\n",
             5,
             "value",
+        ),
+        (
+            "duration = 5\n[[process_fault]]\nat = 1\nprocess = \"planner\"\nkind = \"kill\"\n",
+            4,
+            "process",
+        ),
+        (
+            "duration = 5\n[[process_fault]]\nat = 1\nprocess = \"balance\"\nkind = \"pause\"\n",
+            5,
+            "kind",
+        ),
+        (
+            "duration = 5\n[[process_fault]]\nat = 1\nprocess = \"balance\"\nkind = \"stall\"\nduration = -1\n",
+            6,
+            "duration",
+        ),
+        (
+            "duration = 5\n[[process_fault]]\nat = 1\nprocess = \"logger\"\nkind = \"delay\"\nduration = 1\ndelay_ms = 5\n",
+            5,
+            "kind",
+        ),
+        (
+            "duration = 5\n[[process_fault]]\nat = 1\nprocess = \"motion\"\nkind = \"kill\"\nwhen = 2\n",
+            6,
+            "when",
         ),
     ];
     let want = |line: usize, key: &str| format!("{}:{line}: key '{key}': ", scn.display());

@@ -195,12 +195,12 @@ fn each_layer_killed_in_turn_is_restarted_and_the_run_goes_on() {
     let _ = std::fs::remove_dir_all(&d);
 }
 
-/// Motion stopped (SIGSTOP) for longer than its standby waits for a
-/// cycle's outputs, then continued: a stopped process is alive, so the
-/// standby never publishes in its place; no cycle is published twice, and
-/// the same motion process runs on to the end.
+/// Motion stopped by hand (SIGSTOP, as a debugger does) for 3 s, then
+/// continued: the watchdog finds it stalled after its lockstep limit (1 s),
+/// kills it, and its standby, which never published while it was alive,
+/// takes over. The SIGCONT finds it gone; no cycle is published twice.
 #[test]
-fn a_stopped_motion_process_keeps_its_cycles_from_its_standby() {
+fn a_stopped_motion_process_is_found_stalled_and_replaced_by_its_standby() {
     use nix::sys::signal::{kill, Signal};
     use nix::unistd::Pid;
     let Walk {
@@ -215,34 +215,33 @@ fn a_stopped_motion_process_keeps_its_cycles_from_its_standby() {
         s["sim"]["k"].as_u64() >= Some(k) && standby_pid(s).is_some()
     });
     let (pid, _) = current(&s, "motion");
+    let standby = standby_pid(&s).unwrap();
     let motion = Pid::from_raw(pid as i32);
     kill(motion, Signal::SIGSTOP).unwrap();
-    // The standby waits 2 s (lockstep) for a cycle's outputs; the
-    // simulator 5 s for its targets.
     std::thread::sleep(Duration::from_millis(3000));
-    let stopped = status(&inst).expect("status");
-    kill(motion, Signal::SIGCONT).unwrap();
+    // Killed and reaped by now: nothing left to continue.
+    assert!(
+        kill(motion, Signal::SIGCONT).is_err(),
+        "pid {pid} still exists"
+    );
     let out = launcher.wait_with_output().unwrap();
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        stopped["sim"]["k"].as_u64() <= Some(k + common::cycles_in(1.0)),
-        "the run went on without motion: {stopped}"
-    );
     let r: Value = serde_json::from_str(&std::fs::read_to_string(&rep).unwrap()).unwrap();
     assert_eq!(r["outcome"], "completed", "{err}");
-    assert_eq!(r["restarts"], serde_json::json!([]), "{r}");
-    assert!(!err.contains("took over"), "{err}");
-    let motions: Vec<_> = r["processes"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .filter(|p| p["name"] == "motion")
-        .map(|p| p["pid"].as_u64().unwrap())
-        .collect();
-    assert_eq!(motions, [pid], "{r}");
+    assert_eq!(r["fell"], false, "{err}");
+    let restarts = r["restarts"].as_array().unwrap();
+    assert_eq!(restarts.len(), 1, "{r}");
+    let x = &restarts[0];
+    assert_eq!(
+        (x["old_pid"].as_u64(), x["new_pid"].as_u64()),
+        (Some(pid), Some(standby)),
+        "{x}"
+    );
+    assert!(x["cause"].as_str().unwrap().starts_with("stalled"), "{x}");
+    let detection = x["detection_s"].as_f64().unwrap();
+    assert!((1.0..2.0).contains(&detection), "{x}");
     let c = common::continuity(&log);
     assert_eq!(c["gaps"], serde_json::json!([]), "{c}");
     assert_eq!(c["duplicates"], serde_json::json!([]), "{c}");
-    assert_eq!(c["swaps"], serde_json::json!([]), "{c}");
     let _ = std::fs::remove_dir_all(&d);
 }

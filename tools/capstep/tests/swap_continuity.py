@@ -9,7 +9,9 @@ Prints one JSON object:
 - swaps: [{k, from, to, dq}] for every cycle whose generation differs from
   the previous cycle's, dq the largest |q[k] - q[k-1]| over the joints, rad;
 - dq_max_normal: the largest |q[k] - q[k-1]| over every other cycle, rad;
-- events: the launcher's process events (/events) as logged.
+- events: the launcher's process events (/events) as logged;
+- topic_duplicates: for /state and /step_plan, the cycles published more
+  than once (a stalled layer and its replacement both publishing).
 """
 import json
 import sys
@@ -34,11 +36,19 @@ def main(path):
     gen = {}
     dupes = []
     events = []
+    seen = {"/state": set(), "/step_plan": set()}
+    topic_dupes = {t: [] for t in seen}
     with open(path, "rb") as f:
         reader = make_reader(f, decoder_factories=[DecoderFactory()])
         for _schema, channel, _message, decoded in reader.iter_decoded_messages(
-            topics=["/joint_targets", "/events"]
+            topics=["/joint_targets", "/events", *seen]
         ):
+            if channel.topic in seen:
+                k = decoded.header.k
+                if k in seen[channel.topic]:
+                    topic_dupes[channel.topic].append(k)
+                seen[channel.topic].add(k)
+                continue
             if channel.topic == "/joint_targets":
                 m = plain(decoded)
                 k = m["header"]["k"]
@@ -69,6 +79,7 @@ def main(path):
         "swaps": swaps,
         "dq_max_normal": normal,
         "events": events,
+        "topic_duplicates": topic_dupes,
     }))
 
 

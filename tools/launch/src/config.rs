@@ -94,9 +94,16 @@ pub struct LaunchConfig {
     pub duration: Option<f64>,
     /// Default scenario, resolved against `dir`; checked to exist.
     pub scenario: Option<PathBuf>,
+    /// Watchdog: a layer that owes its output this many control periods
+    /// is stalled (0: no watchdog). See `watchdog.rs`.
+    pub watchdog_cycles: u64,
     /// Processes in file order.
     pub processes: Vec<ProcessSpec>,
 }
+
+/// Default `watchdog_cycles`: 2 periods (10 ms at 200 Hz), so that a stall
+/// is declared within 3 cycles of its start.
+pub const DEFAULT_WATCHDOG_CYCLES: u64 = 2;
 
 /// Default control rate, Hz (the paper's robots run their gait at 100 Hz).
 pub const DEFAULT_CONTROL_HZ: f64 = 100.0;
@@ -171,6 +178,17 @@ impl LaunchConfig {
             None => None,
         };
         let duration = root.positive_f64("duration")?.map(|a| a.value);
+        let watchdog_cycles = match root.u64("watchdog_cycles")? {
+            Some(At { value, line }) if value > 1000 => {
+                return Err(err(
+                    &doc,
+                    line,
+                    "watchdog_cycles",
+                    format!("expected 0 (off) to 1000 control periods, found {value}"),
+                ))
+            }
+            other => other.map_or(DEFAULT_WATCHDOG_CYCLES, |a| a.value),
+        };
         let scenario = match root.str("scenario")? {
             Some(At { value, line }) => {
                 let p = dir.join(value);
@@ -216,6 +234,7 @@ impl LaunchConfig {
             log,
             duration,
             scenario,
+            watchdog_cycles,
             processes,
         })
     }

@@ -16,6 +16,7 @@ pub mod cmd;
 mod config;
 pub mod control;
 pub mod control_client;
+mod faults;
 mod monitor;
 mod node_flags;
 mod output;
@@ -29,6 +30,7 @@ mod standby;
 mod status_line;
 mod supervisor;
 mod swap;
+mod watchdog;
 
 #[cfg(test)]
 mod config_tests;

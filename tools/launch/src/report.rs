@@ -111,6 +111,9 @@ pub struct LaunchReport {
     /// Every restart of a process that died: `{process, at, cause, ...}`.
     #[serde(default)]
     pub restarts: Vec<RestartRecord>,
+    /// The scenario's `[[process_fault]]`s as applied.
+    #[serde(default)]
+    pub process_faults: Vec<super::faults::FaultRecord>,
 }
 
 /// What the logger recorded, read back from the log's `capstep.counts`.
@@ -154,6 +157,7 @@ impl LaunchReport {
             swaps: 0,
             swap_log: Vec::new(),
             restarts: Vec::new(),
+            process_faults: Vec::new(),
         }
     }
 

@@ -80,6 +80,14 @@ pub struct RestartRecord {
     pub new_pid: u32,
     /// Wall time from the death being seen to the replacement's start, s.
     pub downtime_s: f64,
+    /// Stalled: how long its first unanswered cycle had been owed when the
+    /// watchdog killed it, s (the detection time).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub detection_s: Option<f64>,
+    /// Wall time from the death being seen to the replacement's first
+    /// output, s (0 for a standby, which had published already).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub back_after_s: Option<f64>,
 }
 
 /// The exit code or signal of `s`, for a process event: (code or −1, signal or 0).

@@ -12,6 +12,7 @@ use super::args::{LaunchArgs, READY_TIMEOUT};
 use super::child::{describe_exit, spawn, stop_all, Running, STOP_GRACE};
 use super::cleanup::{clean_instance, describe_node};
 use super::config::{LaunchConfig, Mode};
+use super::faults::Faults;
 use super::node_flags::LOGGER;
 use super::output::Console;
 use super::plan::{plan, Planned, RunSettings, SIMULATOR};
@@ -22,8 +23,6 @@ use super::supervisor::Supervisor;
 /// Exit status when SIGINT/SIGTERM ended the run early (128 + SIGINT).
 pub const INTERRUPTED: u8 = 130;
 
-/// How often the supervisor checks on its children and the status line.
-const TICK: Duration = Duration::from_millis(20);
 const STATUS_EVERY: Duration = Duration::from_millis(250);
 
 /// SIGINT/SIGTERM seen by our handler or by iceoryx2's (the bus installs
@@ -131,17 +130,26 @@ pub fn run(cfg: LaunchConfig, args: LaunchArgs) -> anyhow::Result<ExitCode> {
         Ok(_) => {}
         Err(e) => console.note(&e),
     }
+    let process_faults = match &settings.scenario {
+        Some(p) => capstep_interfaces::scenario::Scenario::load(p)?.process_faults,
+        None => Vec::new(),
+    };
     let mut children: Vec<Running> = Vec::new();
-    let mut sup = Supervisor::new(&cfg, &planned, &instance, console.clone());
-    let end = start_and_watch(
+    let mut sup = Supervisor::new(
+        &cfg,
         &planned,
-        &settings,
-        &console,
-        &stop,
-        &mut children,
-        &mut sup,
+        &instance,
+        mode,
+        &process_faults,
+        console.clone(),
     );
-    sup.finish();
+    // A delay fault goes to the process started first, not to a restart.
+    let first: Vec<Planned> = planned
+        .iter()
+        .map(|p| Faults::first_start(&process_faults, p))
+        .collect();
+    let end = start_and_watch(&first, &settings, &console, &stop, &mut children, &mut sup);
+    sup.finish(&mut children);
     stop_all(&mut children, STOP_GRACE, &console);
     sup.close_bus();
     console.finish();
@@ -168,6 +176,7 @@ pub fn run(cfg: LaunchConfig, args: LaunchArgs) -> anyhow::Result<ExitCode> {
     report.swaps = sup.swaps.iter().filter(|s| s.ok).count() as u64;
     report.swap_log = std::mem::take(&mut sup.swaps);
     report.restarts = std::mem::take(&mut sup.restarts);
+    report.process_faults = std::mem::take(&mut sup.faults.records);
     drop(sup);
     let has_sim = planned.iter().any(|p| p.name == SIMULATOR && p.is_node);
     let (code, outcome) = match &end {
@@ -265,6 +274,11 @@ fn start_and_watch(
         let tx = needs_ready.then(|| ready_tx.clone());
         match spawn(p, i, console, tx) {
             Ok(r) => {
+                if p.env
+                    .contains_key(capstep_interfaces::scenario::DelayFaults::ENV)
+                {
+                    sup.faults.started(&p.name, r.child.id());
+                }
                 console.note(&format!(
                     "started {} (pid {}): {}",
                     p.name,
@@ -316,7 +330,7 @@ fn wait_ready(
                 READY_TIMEOUT.as_secs()
             )));
         }
-        if let Ok(name) = ready.recv_timeout(TICK) {
+        if let Ok(name) = ready.recv_timeout(Duration::from_millis(20)) {
             waiting.retain(|w| *w != name);
         }
     }
@@ -398,6 +412,6 @@ fn watch(
             last_status = Instant::now();
             console.status(status.line(started.elapsed()));
         }
-        std::thread::sleep(TICK);
+        std::thread::sleep(sup.tick_period());
     }
 }

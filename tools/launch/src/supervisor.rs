@@ -9,27 +9,43 @@
 //! with a standby ([`super::standby`]), the standby, which has already
 //! published the cycle motion died in, becomes motion and a new standby is
 //! started.
+//!
+//! The watchdog ([`super::watchdog`]) kills a layer that has owed its output
+//! for `watchdog_cycles` periods; its restart policy then acts as for a
+//! crash, with the cause "stalled". A scenario's process faults
+//! ([`super::faults`]) are applied here at their sim time.
 
 use std::collections::BTreeMap;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
+use capstep_interfaces::scenario::ProcessFault;
 use capstep_interfaces::{
-    ProcessEvent, EVENT_EXITED, EVENT_RESTARTED, EVENT_SWAPPED, EVENT_SWAP_FAILED,
+    ProcessEvent, EVENT_EXITED, EVENT_FAULT, EVENT_RESTARTED, EVENT_STALLED, EVENT_SWAPPED,
+    EVENT_SWAP_FAILED, HANDOVER_FENCED,
 };
 use nix::sys::signal::{killpg, Signal};
 use serde_json::json;
 
 use super::child::{describe_exit, spawn, Running};
 use super::cleanup::clean_instance;
-use super::config::LaunchConfig;
+use super::config::{LaunchConfig, Mode};
 use super::control::{self, Incoming, Request, Server};
+use super::faults::Faults;
 use super::monitor::Monitor;
 use super::output::Console;
 use super::plan::{Planned, SIMULATOR};
 use super::restart::{code_and_signal, Decision, Policy, RestartRecord};
 use super::standby::{Standby, STANDBY};
 use super::swap::{replacement, SwapJob, SwapRecord, OLD_EXIT_WAIT};
+use super::watchdog::{Stall, Watchdog};
+
+/// The supervisor's tick with a watchdog or process faults (a stall is
+/// declared within a millisecond of its limit), and without.
+const FAST_TICK: Duration = Duration::from_millis(1);
+const TICK: Duration = Duration::from_millis(20);
+/// Longest wait for a process killed by the watchdog to be reaped.
+const KILL_WAIT: Duration = Duration::from_secs(1);
 
 /// A restart waiting for its backoff.
 struct Pending {
@@ -52,6 +68,15 @@ pub struct Supervisor {
     restart_count: BTreeMap<String, u64>,
     /// Motion's hot standby, when the launch file asks for one.
     standby: Option<Standby>,
+    watchdog: Option<Watchdog>,
+    /// Pids the watchdog killed, and why.
+    stalls: BTreeMap<u32, Stall>,
+    /// Fences by the standby (its pid) seen before motion's death: cause
+    /// and detection time.
+    fences: BTreeMap<u32, (String, f64)>,
+    /// When each process's last death was seen (for `back_after_s`).
+    died: BTreeMap<String, Instant>,
+    pub faults: Faults,
     pub restarts: Vec<RestartRecord>,
     pub swaps: Vec<SwapRecord>,
 }
@@ -61,6 +86,8 @@ impl Supervisor {
         cfg: &LaunchConfig,
         planned: &[Planned],
         instance: &str,
+        mode: Mode,
+        faults: &[ProcessFault],
         console: Arc<Console>,
     ) -> Self {
         let policies = cfg
@@ -103,8 +130,26 @@ impl Supervisor {
             job: None,
             restart_count: BTreeMap::new(),
             standby,
+            watchdog: Watchdog::new(
+                cfg.watchdog_cycles,
+                Duration::from_secs_f64(1.0 / cfg.control_hz),
+                mode == Mode::Lockstep,
+            ),
+            stalls: BTreeMap::new(),
+            fences: BTreeMap::new(),
+            died: BTreeMap::new(),
+            faults: Faults::new(faults),
             restarts: Vec::new(),
             swaps: Vec::new(),
+        }
+    }
+
+    /// How often [`Supervisor::tick`] is to be called.
+    pub fn tick_period(&self) -> Duration {
+        if self.watchdog.is_some() || self.faults.active() {
+            FAST_TICK
+        } else {
+            TICK
         }
     }
 
@@ -151,6 +196,9 @@ impl Supervisor {
         if let Some(job) = self.job.as_mut() {
             job.observe(&msgs);
         }
+        self.fenced(&msgs);
+        self.apply_faults(children);
+        self.watch(children);
         for i in 0..children.len() {
             if children[i].retired.is_some() || children[i].name == SIMULATOR || !children[i].poll()
             {
@@ -181,7 +229,23 @@ impl Supervisor {
         let st = children[i].exit.expect("polled");
         let pid = children[i].child.id();
         let name = children[i].name.clone();
-        let how = describe_exit(&st);
+        let stall = self.stalls.remove(&pid);
+        let how = match &stall {
+            Some(s) => format!(
+                "stalled: cycle {} unanswered for {:.1} ms; killed by the watchdog",
+                s.cycle,
+                s.owed_for.as_secs_f64() * 1e3
+            ),
+            None => describe_exit(&st),
+        };
+        if let Some(w) = self.watchdog.as_mut() {
+            let last = self
+                .monitor
+                .as_ref()
+                .and_then(|m| m.last_cycle.get(name.as_str()).copied());
+            w.disarm(&name, last);
+        }
+        self.died.insert(name.clone(), Instant::now());
         if let Some(job) = &self.job {
             if pid == job.new_pid && job.active.is_none() {
                 children[i].retired = Some("swap failed".into());
@@ -244,7 +308,15 @@ impl Supervisor {
                 .position(|c| c.name == STANDBY && c.is_live())
             {
                 children[i].retired = Some(format!("died: {how}; its standby took over"));
+                let standby = children[j].child.id();
+                let (how, detection) = match self.fences.remove(&standby) {
+                    Some((cause, late)) => (cause, Some(late)),
+                    None => (how, stall.map(|s| s.owed_for.as_secs_f64())),
+                };
                 self.promote(children, j, pid, how, at, cycle);
+                if let Some(r) = self.restarts.last_mut() {
+                    r.detection_s = detection;
+                }
                 return None;
             }
         }
@@ -268,6 +340,8 @@ impl Supervisor {
                         old_pid: pid,
                         new_pid: 0,
                         downtime_s: 0.0,
+                        detection_s: stall.map(|s| s.owed_for.as_secs_f64()),
+                        back_after_s: None,
                     },
                 });
                 None
@@ -282,6 +356,102 @@ impl Supervisor {
             Decision::Fail(why) => Some(format!(
                 "{name} exited unexpectedly ({how}){at_text}; {why}"
             )),
+        }
+    }
+
+    /// The watchdog's look: a stalled layer is killed (SIGKILL to its
+    /// group) and reaped, then handled as a death ([`Self::exited`]).
+    fn watch(&mut self, children: &mut [Running]) {
+        let (Some(w), Some(m)) = (self.watchdog.as_mut(), self.monitor.as_ref()) else {
+            return;
+        };
+        if self.job.is_some() {
+            return;
+        }
+        let seen = w.observe(Instant::now(), &m.last_cycle);
+        for p in seen.back {
+            let since = self.died.get(p).map(|t| t.elapsed().as_secs_f64());
+            if let Some(r) = self
+                .restarts
+                .iter_mut()
+                .rev()
+                .find(|r| r.process == p && r.new_pid != 0 && r.back_after_s.is_none())
+            {
+                r.back_after_s = since;
+            }
+        }
+        let Some(stall) = seen.stall else { return };
+        let Some(i) = children
+            .iter()
+            .rposition(|c| c.name == stall.process && c.is_live())
+        else {
+            return;
+        };
+        let pid = children[i].child.id();
+        self.console.note(&format!(
+            "watchdog: {} (pid {pid}) stalled: cycle {} unanswered for {:.1} ms (limit {:.1} ms); killing it",
+            stall.process,
+            stall.cycle,
+            stall.owed_for.as_secs_f64() * 1e3,
+            w.limit().as_secs_f64() * 1e3
+        ));
+        self.stalls.insert(pid, stall);
+        self.event(EVENT_STALLED, stall.process, pid, 0, None);
+        let _ = killpg(children[i].pid(), Signal::SIGKILL);
+        let t0 = Instant::now();
+        while !children[i].poll() && t0.elapsed() < KILL_WAIT {
+            std::thread::sleep(Duration::from_micros(200));
+        }
+        // Not reaped yet: the next tick's poll finds the exit.
+    }
+
+    /// Motion's standby fenced the process it watched (a stall in realtime):
+    /// the promotion's record, made when the death was seen, gets the cause.
+    fn fenced(&mut self, msgs: &[capstep_interfaces::Handover]) {
+        for h in msgs.iter().filter(|h| h.phase == HANDOVER_FENCED) {
+            let cause = format!(
+                "stalled: JointTargets[{}] not published {:.2} ms after its Sensors; fenced (SIGKILL) by its standby",
+                h.k,
+                h.late_s * 1e3
+            );
+            self.console
+                .note(&format!("motion's standby (pid {}): {cause}", h.pid));
+            match self
+                .restarts
+                .iter_mut()
+                .rev()
+                .find(|r| r.process == "motion" && r.new_pid == h.pid)
+            {
+                Some(r) => {
+                    r.cause = cause;
+                    r.detection_s = Some(h.late_s);
+                }
+                None => {
+                    self.fences.insert(h.pid, (cause, h.late_s));
+                }
+            }
+        }
+    }
+
+    /// Applies the scenario's process faults that are due.
+    fn apply_faults(&mut self, children: &mut [Running]) {
+        let (t, k) = self.now();
+        for (rec, code) in self.faults.tick(t, k, children) {
+            self.console.note(&format!(
+                "process fault at sim time {:.3} s: {} of {} (pid {}): {}",
+                rec.applied_at.unwrap_or(rec.at),
+                rec.kind,
+                rec.process,
+                rec.pid,
+                rec.outcome
+            ));
+            self.event(
+                EVENT_FAULT,
+                &rec.process,
+                rec.pid,
+                0,
+                Some((code.into(), 0)),
+            );
         }
     }
 
@@ -368,6 +538,8 @@ impl Supervisor {
             old_pid,
             new_pid,
             downtime_s: 0.0,
+            detection_s: None,
+            back_after_s: Some(0.0),
         });
     }
 
@@ -616,10 +788,12 @@ impl Supervisor {
         })
     }
 
-    /// Ends a pending swap when the run ends.
-    pub fn finish(&mut self) {
+    /// Ends a pending swap and continues stopped processes when the run
+    /// ends.
+    pub fn finish(&mut self, children: &mut [Running]) {
         if self.job.is_some() {
             self.fail_swap("the run ended".into());
         }
+        self.faults.finish(children);
     }
 }
