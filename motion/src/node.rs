@@ -103,11 +103,17 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let instance = InstanceName::new(&args.instance)?;
     let bus = Bus::open(&instance, "motion")?;
     let ports = Ports::open(&bus)?;
+    let started = start(&args, &bus, params, balance, dt);
+    if started.is_err() && capstep_interfaces::bus::stop_requested() {
+        // Stopped (the run ended) before a MotionState came to join from.
+        tracing::info!("stopped before joining the running motion process");
+        return Ok(());
+    }
     let Start {
         core,
         from,
         running,
-    } = start(&args, &bus, params, balance, dt)?;
+    } = started?;
     let generation = core.generation();
     // The wait sets outlive every waiter: one for Handover, one for the
     // running process's MotionState (shadowing), one for Sensors and StepPlan.

@@ -41,8 +41,9 @@ use super::swap::{replacement, SwapJob, SwapRecord, OLD_EXIT_WAIT};
 use super::watchdog::{Stall, Watchdog};
 
 /// The supervisor's tick with a watchdog or process faults (a stall is
-/// declared within a millisecond of its limit), and without.
-const FAST_TICK: Duration = Duration::from_millis(1);
+/// declared within 2 ms of its limit: 10-12 ms at 200 Hz, under 3 cycles),
+/// and without.
+const FAST_TICK: Duration = Duration::from_millis(2);
 const TICK: Duration = Duration::from_millis(20);
 /// Longest wait for a process killed by the watchdog to be reaped.
 const KILL_WAIT: Duration = Duration::from_secs(1);
