@@ -102,9 +102,7 @@ fn main() -> ExitCode {
             NodeCmd::Simulator(args) => {
                 capstep_simulator::node::run(args).map_err(anyhow::Error::from)
             }
-            NodeCmd::Logger(args) => {
-                logger::run(args, launch::launch_file_for_log).map(|()| ExitCode::SUCCESS)
-            }
+            NodeCmd::Logger(args) => logger::run(args, launch::launch_file_for_log),
         },
         Cmd::Launch(args) => launch::main(args),
         Cmd::Velocity(args) => cmd::cmd(args),

@@ -19,6 +19,13 @@
 //! launcher starts the logger and waits for its `ready` line before it
 //! starts the simulator, so cycle 0 is logged too. On SIGINT/SIGTERM the
 //! logger drains what its subscribers still hold, then finalizes the file.
+//!
+//! # A full disk
+//! When a write fails because the file system is full (ENOSPC, or a disk
+//! quota), the logger stops writing at once (the file ends after its last
+//! complete chunk, unfinalized), prints its counts with `disk_full`, and
+//! exits with [`capstep_interfaces::exit::LOG_DISK_FULL`] (3). Its LogAck
+//! publisher goes with it, so a lockstep simulator no longer waits for it.
 
 /// How often the logger drains its subscribers (it polls, so that no
 /// publisher of the pipeline spends a wake-up on it): 10 cycles at 1 kHz,
@@ -39,11 +46,13 @@ pub mod writer;
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;
+use std::process::ExitCode;
 use std::sync::atomic::Ordering;
 use std::time::Duration;
 
 use anyhow::Context;
 use capstep_interfaces::bus::{Bus, InstanceName, DEFAULT_INSTANCE};
+use capstep_interfaces::exit;
 use capstep_interfaces::{
     Command, CommandRequest, GroundTruth, JointTargets, LogAck, MotionState, Push, PushRequest,
     Sensors, State, StepPlan,
@@ -220,9 +229,10 @@ impl Viewer {
     }
 }
 
-/// Runs the logger until SIGINT/SIGTERM; prints the counts as one JSON line
-/// `{"log": {...}}` on stdout at exit.
-pub fn run(args: Args, read_launch: meta::LaunchReader) -> anyhow::Result<()> {
+/// Runs the logger until SIGINT/SIGTERM or a full disk; prints the counts as
+/// one JSON line `{"log": {...}}` on stdout at exit. The exit code: 0, or
+/// [`exit::LOG_DISK_FULL`].
+pub fn run(args: Args, read_launch: meta::LaunchReader) -> anyhow::Result<ExitCode> {
     let params: LoggerParams = match &args.params_json {
         Some(j) => serde_json::from_str(j).context("--params-json")?,
         None => LoggerParams::default(),
@@ -269,7 +279,14 @@ pub fn run(args: Args, read_launch: meta::LaunchReader) -> anyhow::Result<()> {
     let events = bus.polled_subscriber::<capstep_interfaces::ProcessEvent>()?;
     let specs = channels::all()?;
     let file = match &args.log {
-        Some(p) => Some(LogWriter::create(p, &facts.records(), &specs)?),
+        Some(p) => match LogWriter::create(p, &facts.records(), &specs) {
+            Ok(w) => Some(w),
+            Err(e) if writer::is_disk_full(&e) => {
+                eprintln!("capstep: error: {e:#}");
+                return Ok(ExitCode::from(exit::LOG_DISK_FULL));
+            }
+            Err(e) => return Err(e),
+        },
         None => None,
     };
     let urdf = channels::robot_description();
@@ -297,6 +314,8 @@ pub fn run(args: Args, read_launch: meta::LaunchReader) -> anyhow::Result<()> {
         newest_sensors: None,
         newest_truth: None,
     };
+    // Before `ready`: the simulator, started after it, finds it at once.
+    let ack = bus.publisher::<LogAck>()?;
     println!("ready");
     tracing::info!(
         instance = %instance.as_str(),
@@ -306,7 +325,6 @@ pub fn run(args: Args, read_launch: meta::LaunchReader) -> anyhow::Result<()> {
         "logger ready"
     );
 
-    let ack = bus.publisher::<LogAck>()?;
     let mut recorded: Option<u64> = None;
     let mut acked: Option<u64> = None;
     // Returns the last cycle whose MotionState (its last message) was drained.
@@ -373,6 +391,9 @@ pub fn run(args: Args, read_launch: meta::LaunchReader) -> anyhow::Result<()> {
 
     loop {
         recorded = recorded.max(drain(&mut rec, false)?);
+        if rec.disk_full().is_some() {
+            break;
+        }
         if args.test_delay_ms > 0 {
             std::thread::sleep(Duration::from_millis(args.test_delay_ms));
         }
@@ -383,7 +404,7 @@ pub fn run(args: Args, read_launch: meta::LaunchReader) -> anyhow::Result<()> {
             })?;
         }
         rec.tick()?;
-        if bus.should_stop() {
+        if bus.should_stop() || rec.disk_full().is_some() {
             break;
         }
         std::thread::sleep(POLL_EVERY);
@@ -391,8 +412,11 @@ pub fn run(args: Args, read_launch: meta::LaunchReader) -> anyhow::Result<()> {
             break;
         }
     }
-    // What the subscribers still hold belongs to the run.
-    drain(&mut rec, true)?;
+    // What the subscribers still hold belongs to the run (unless nothing
+    // more can be written).
+    if rec.disk_full().is_none() {
+        drain(&mut rec, true)?;
+    }
     let stats = rec.stats().clone();
     let counts = rec.finish().context("finalize the log")?;
     for (topic, s) in &stats {
@@ -417,5 +441,8 @@ pub fn run(args: Args, read_launch: meta::LaunchReader) -> anyhow::Result<()> {
         "log written"
     );
     println!("{}", serde_json::json!({ "log": counts }));
-    Ok(())
+    Ok(match counts.disk_full {
+        Some(_) => ExitCode::from(exit::LOG_DISK_FULL),
+        None => ExitCode::SUCCESS,
+    })
 }

@@ -21,7 +21,7 @@ use super::foxglove::log_time_ns;
 use super::live::Live;
 use super::ros2;
 use super::schema::mcap_topic;
-use super::writer::{ChannelSpec, Counts, LogWriter, TopicStats};
+use super::writer::{is_disk_full, ChannelSpec, Counts, DiskFull, LogWriter, TopicStats};
 use crate::leaves::{leaves, Leaf};
 
 /// Environment variable naming the reference file (test hook).
@@ -36,6 +36,9 @@ pub struct Recorder {
     /// Latest sim time seen, s: the log time of requests and console lines.
     t: f64,
     reference: Option<BufWriter<File>>,
+    /// The file's path, and why it was abandoned (its file system is full).
+    path: String,
+    disk_full: Option<DiskFull>,
 }
 
 impl Recorder {
@@ -52,6 +55,10 @@ impl Recorder {
             None => None,
         };
         Ok(Self {
+            path: file
+                .as_ref()
+                .map_or_else(String::new, |f| f.path().display().to_string()),
+            disk_full: None,
             file,
             live,
             stats: specs
@@ -85,7 +92,12 @@ impl Recorder {
         nonfinite: bool,
     ) -> anyhow::Result<()> {
         if let Some(f) = &mut self.file {
-            f.write(topic, log_time, &self.buf)?;
+            let r = f.write(topic, log_time, &self.buf);
+            self.file_result(r)?;
+        }
+        if self.disk_full.is_some() && self.live.is_none() {
+            // Counts are of what was recorded: nothing is, any more.
+            return Ok(());
         }
         if let Some(l) = &self.live {
             l.log(topic, log_time, &self.buf);
@@ -162,10 +174,33 @@ impl Recorder {
         self.put(topic, 0, None, false)
     }
 
+    /// A write to the file failed with `r`: a full file system abandons the
+    /// file (nothing more is written to it); any other error is returned.
+    fn file_result(&mut self, r: anyhow::Result<()>) -> anyhow::Result<()> {
+        let Err(e) = r else { return Ok(()) };
+        if !is_disk_full(&e) {
+            return Err(e);
+        }
+        let bytes = self.file.take().map_or(0, LogWriter::abandon);
+        tracing::warn!(path = %self.path, bytes, t = self.t, "the log's file system is full: stopped writing ({e:#})");
+        self.disk_full = Some(DiskFull {
+            t: self.t,
+            bytes,
+            error: format!("{e:#}"),
+        });
+        Ok(())
+    }
+
+    /// Set once the file was abandoned because its file system is full.
+    pub fn disk_full(&self) -> Option<&DiskFull> {
+        self.disk_full.as_ref()
+    }
+
     /// Closes the file's chunk when due, and tells the live view the sim time.
     pub fn tick(&mut self) -> anyhow::Result<()> {
         if let Some(f) = &mut self.file {
-            f.flush_if_due()?;
+            let r = f.flush_if_due();
+            self.file_result(r)?;
         }
         if let Some(l) = &mut self.live {
             l.time(log_time_ns(self.t));
@@ -175,10 +210,11 @@ impl Recorder {
 
     /// Closes the file's current chunk now.
     pub fn flush_now(&mut self) -> anyhow::Result<()> {
-        match &mut self.file {
-            Some(f) => f.flush_now(),
-            None => Ok(()),
+        if let Some(f) = &mut self.file {
+            let r = f.flush_now();
+            self.file_result(r)?;
         }
+        Ok(())
     }
 
     pub fn stats(&self) -> &BTreeMap<String, TopicStats> {
@@ -193,9 +229,17 @@ impl Recorder {
         if let Some(l) = self.live.take() {
             l.stop();
         }
-        match self.file.take() {
-            Some(f) => f.finish(&self.stats),
-            None => Ok(Counts::new("", &self.stats)),
+        if let Some(mut f) = self.file.take() {
+            match f.finish(&self.stats) {
+                Ok(counts) => return Ok(counts),
+                Err(e) => {
+                    self.file = Some(f);
+                    self.file_result(Err(e))?;
+                }
+            }
         }
+        let mut counts = Counts::new(&self.path, &self.stats);
+        counts.disk_full = self.disk_full.take();
+        Ok(counts)
     }
 }

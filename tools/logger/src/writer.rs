@@ -1,7 +1,8 @@
 //! The MCAP file of a run: the channels it is given (see [`super::channels`]),
 //! zstd chunks closed at least every [`FLUSH_EVERY`] of wall time or of sim
 //! time, and a `capstep.counts` metadata record with the per-topic counts
-//! (and the cycle gaps seen) written when the file is finalized.
+//! (and the cycle gaps seen) written when the file is finalized. A full file
+//! system ([`is_disk_full`]) ends the file where it is ([`LogWriter::abandon`]).
 
 use std::collections::{BTreeMap, HashMap};
 use std::fs::File;
@@ -188,8 +189,22 @@ impl LogWriter {
         Ok(())
     }
 
+    /// Stops writing without another byte: the chunk being written and the
+    /// buffered bytes are dropped, so the file ends after its last complete
+    /// chunk (plus a torn record that readers stop at). Returns the file's
+    /// size, bytes.
+    pub fn abandon(self) -> u64 {
+        let (file, _unwritten) = self.w.into_inner().into_parts();
+        file.metadata().map_or(0, |m| m.len())
+    }
+
+    /// The file's path.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
     /// Writes the counts and the summary with its index.
-    pub fn finish(mut self, stats: &BTreeMap<String, TopicStats>) -> anyhow::Result<Counts> {
+    pub fn finish(&mut self, stats: &BTreeMap<String, TopicStats>) -> anyhow::Result<Counts> {
         let counts = Counts::new(&self.path.display().to_string(), stats);
         let mut m = BTreeMap::new();
         for (topic, s) in stats {
@@ -208,6 +223,35 @@ impl LogWriter {
     }
 }
 
+/// Whether `e` says the file system is full (ENOSPC) or a disk quota is
+/// exhausted (EDQUOT).
+pub fn is_disk_full(e: &anyhow::Error) -> bool {
+    e.chain().any(|c| {
+        let io = c
+            .downcast_ref::<std::io::Error>()
+            .or_else(|| match c.downcast_ref() {
+                Some(mcap::McapError::Io(io)) => Some(io),
+                _ => None,
+            });
+        io.is_some_and(|io| {
+            matches!(
+                io.kind(),
+                std::io::ErrorKind::StorageFull | std::io::ErrorKind::QuotaExceeded
+            )
+        })
+    })
+}
+
+/// The file was abandoned because its file system is full.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct DiskFull {
+    /// Sim time of the newest message when a write failed, s.
+    pub t: f64,
+    /// Size of the file as left, bytes.
+    pub bytes: u64,
+    pub error: String,
+}
+
 /// The totals printed at exit and written into the file.
 #[derive(Debug, Clone, Serialize)]
 pub struct Counts {
@@ -219,6 +263,9 @@ pub struct Counts {
     /// Messages holding a NaN or ±∞, all topics (see [`TopicStats::nonfinite`]).
     pub nonfinite: u64,
     pub topics: BTreeMap<String, u64>,
+    /// Set when the file system filled: the file ends there, not finalized.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub disk_full: Option<DiskFull>,
 }
 
 impl Counts {
@@ -232,6 +279,7 @@ impl Counts {
             dropped: stats.values().map(|s| s.dropped).sum(),
             nonfinite: stats.values().map(|s| s.nonfinite).sum(),
             topics: stats.iter().map(|(t, s)| (t.clone(), s.messages)).collect(),
+            disk_full: None,
         }
     }
 }
@@ -251,5 +299,34 @@ mod tests {
         assert_eq!(s.last_k, Some(9));
         assert_eq!(s.dropped, 2);
         assert_eq!(s.repeated, 1);
+    }
+
+    #[test]
+    fn a_full_disk_or_quota_is_told_from_other_errors() {
+        use std::io::Error;
+        let mcap = |e: Error| anyhow::Error::from(mcap::McapError::Io(e)).context("flush");
+        // ENOSPC, EDQUOT (Linux), through mcap or not, under context.
+        assert!(is_disk_full(&mcap(Error::from_raw_os_error(28))));
+        assert!(is_disk_full(&mcap(Error::from_raw_os_error(122))));
+        assert!(is_disk_full(
+            &anyhow::Error::from(Error::from_raw_os_error(28)).context("create")
+        ));
+        // EACCES, EIO, and an mcap error that is not I/O.
+        assert!(!is_disk_full(&mcap(Error::from_raw_os_error(13))));
+        assert!(!is_disk_full(&mcap(Error::from_raw_os_error(5))));
+        assert!(!is_disk_full(&anyhow::Error::from(
+            mcap::McapError::UnknownChannel(0, 7)
+        )));
+    }
+
+    #[test]
+    fn a_log_on_a_full_device_fails_as_disk_full() {
+        // Writes to /dev/full fail with ENOSPC; the URDF attachment alone
+        // overflows the write buffer.
+        let specs = crate::channels::all().unwrap();
+        match LogWriter::create(Path::new("/dev/full"), &[], &specs) {
+            Err(e) => assert!(is_disk_full(&e), "{e:#}"),
+            Ok(_) => panic!("writing /dev/full succeeded"),
+        }
     }
 }

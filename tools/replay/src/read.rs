@@ -419,6 +419,41 @@ mod tests {
         }
     }
 
+    /// An abandoned file (the logger's disk filled) ends after its last
+    /// closed chunk: the open chunk's messages are not written.
+    #[test]
+    fn an_abandoned_log_reads_up_to_its_last_closed_chunk() {
+        let path =
+            std::env::temp_dir().join(format!("capstep-abandon-{}.mcap", std::process::id()));
+        let specs = channels::all().unwrap();
+        let mut w = LogWriter::create(&path, &[], &specs).unwrap();
+        for k in 0..25u64 {
+            let mut s = Sensors::default();
+            s.header.k = k;
+            s.header.t = k as f64 * 0.01;
+            let mut buf = Vec::new();
+            ros2::encode(&s, &mut buf).unwrap();
+            w.write("/sensors", (s.header.t * 1e9) as u64, &buf)
+                .unwrap();
+            if k % 10 == 9 {
+                w.flush_now().unwrap();
+            }
+        }
+        let bytes = w.abandon();
+        assert_eq!(bytes, std::fs::metadata(&path).unwrap().len());
+        let log = Log::read(&path).unwrap();
+        std::fs::remove_file(&path).unwrap();
+        let ks: Vec<u64> = log
+            .messages::<Sensors>()
+            .unwrap()
+            .iter()
+            .map(|s| s.header.k)
+            .collect();
+        assert_eq!(ks, (0..20).collect::<Vec<_>>());
+        assert!(log.damage.is_some());
+        assert!(log.meta(capstep_logger::writer::COUNTS, "cycles").is_none());
+    }
+
     #[test]
     fn every_truncation_and_corruption_is_a_note_or_an_error_never_a_panic() {
         let buf = small_log(40);
