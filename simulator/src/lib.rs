@@ -9,6 +9,7 @@ pub mod config;
 pub mod estimate_error;
 pub mod evaluate;
 pub mod gait;
+pub mod logger_watch;
 pub mod measure;
 #[cfg(feature = "node")]
 pub mod node;

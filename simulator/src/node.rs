@@ -26,6 +26,7 @@ use capstep_interfaces::{
 use crate::estimate_error::EstimateError;
 use crate::evaluate::Evaluator;
 use crate::gait::GaitEvaluator;
+use crate::logger_watch::{LoggerWatch, LOGGER_TIMEOUT};
 use crate::report::{LatencyReport, PushReport, Report};
 use crate::schedule::Schedule;
 use crate::sim::default_standing;
@@ -276,6 +277,7 @@ fn report(
         estimator: tally.estimate.finish(),
         gait,
         stopped_by: stopped_by.to_owned(),
+        logger: tally.logger.report(),
     }
 }
 
@@ -353,6 +355,8 @@ struct Tally {
     eval: Evaluator,
     /// The logger's last acknowledged cycle.
     log_acked: u64,
+    /// Whether the logger is still waited for.
+    logger: LoggerWatch,
     /// Footsteps of `eval` already passed to the schedule.
     footsteps_seen: usize,
     /// The estimator's error, and when the last push was applied, s.
@@ -362,19 +366,40 @@ struct Tally {
     last_push_at: Option<f64>,
 }
 
-/// Lockstep: while a logger is connected, wait before cycle `k` until it
-/// has recorded cycle `k − LOG_LAG`, so that it never loses a sample.
+/// Lockstep: while a logger is connected, wait before cycle `k` (at sim
+/// time `t`) until it has recorded cycle `k − LOG_LAG`, so that it never
+/// loses a sample; at most [`LOGGER_TIMEOUT`], after which (or once it has
+/// exited) it is declared dead and not waited for again.
 fn wait_for_logger(
     ports: &Ports,
     waiter: &Waiter<'_>,
     k: u64,
-    acked: &mut u64,
+    t: f64,
+    tally: &mut Tally,
 ) -> Result<(), NodeError> {
-    if k < LOG_LAG {
+    if k < LOG_LAG || !tally.logger.waits() {
         return Ok(());
     }
-    let deadline = Instant::now() + Duration::from_secs(5);
-    waiter.wait_for_log_ack(&ports.log_ack, k - LOG_LAG, deadline, acked)?;
+    let need = k - LOG_LAG;
+    let deadline = Instant::now() + LOGGER_TIMEOUT;
+    let wake = waiter.wait_for_log_ack(&ports.log_ack, need, deadline, &mut tally.log_acked)?;
+    if wake == Wake::Stop || tally.log_acked >= need {
+        return Ok(());
+    }
+    let publishers = ports.log_ack.publisher_count();
+    if let Some(r) = tally
+        .logger
+        .after_wait(k, t, need, tally.log_acked, publishers)
+    {
+        tracing::warn!(
+            k,
+            t,
+            cause = ?r.cause,
+            last_ack = r.last_ack,
+            timeout_s = LOGGER_TIMEOUT.as_secs_f64(),
+            "the logger is declared dead: the run goes on without waiting for it"
+        );
+    }
     Ok(())
 }
 
@@ -465,7 +490,7 @@ impl Driver<'_, '_> {
                 std::thread::sleep(wait);
             }
         } else {
-            wait_for_logger(self.ports, self.waiter, k, &mut self.tally.log_acked)?;
+            wait_for_logger(self.ports, self.waiter, k, t, self.tally)?;
         }
         Ok(())
     }

@@ -128,6 +128,11 @@ pub struct Report {
     pub gait: Vec<crate::gait::GaitSegment>,
     /// Why the run ended: "duration", "signal", "fell".
     pub stopped_by: String,
+    /// Lockstep: when the simulator declared the logger dead and stopped
+    /// waiting for it (`cause` "stalled" or "exited"); null while it lived
+    /// or without one (see `logger_watch.rs`).
+    #[serde(default)]
+    pub logger: Option<crate::logger_watch::LoggerReport>,
 }
 
 #[cfg(test)]
