@@ -7,6 +7,8 @@ use std::os::unix::process::ExitStatusExt;
 use std::path::Path;
 use std::process::ExitStatus;
 
+use capstep_logger::writer::COUNTS;
+use capstep_replay::read::Log;
 use serde::{Deserialize, Serialize};
 
 use super::config::Mode;
@@ -113,7 +115,9 @@ pub struct LaunchReport {
     pub restarts: Vec<RestartRecord>,
 }
 
-/// What the logger recorded, read back from the log's `capstep.counts`.
+/// What the logger recorded, read back from the log's `capstep.counts`;
+/// of a log without them (not finalized: the logger was killed, or its disk
+/// filled), what its readable part holds.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct LogInfo {
     pub path: String,
@@ -123,23 +127,129 @@ pub struct LogInfo {
     pub messages: u64,
     /// Cycles missing from some topic's sequence.
     pub dropped: u64,
+    /// False when the file has no counts: the figures above and below are
+    /// of what is readable.
+    #[serde(default = "yes")]
+    pub finalized: bool,
+    /// Size of the file, bytes.
+    #[serde(default)]
+    pub bytes: u64,
+    /// Not finalized: the last readable cycle and its sim time, s.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub last_cycle: Option<u64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub last_t: Option<f64>,
+    /// Not finalized: why the readable part ends there.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub damage: Option<String>,
+    /// How the logger ended, when it did before the launcher stopped it
+    /// ("exit status 3: its disk is full", "killed by signal 9 (SIGKILL)").
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub logger_ended: Option<String>,
+}
+
+fn yes() -> bool {
+    true
+}
+
+/// Cycles missing from the sequence of `T`'s messages in `log`.
+fn gaps<T: capstep_interfaces::Message + capstep_interfaces::bus::HasHeader>(
+    log: &Log,
+) -> Result<u64, String> {
+    let ks: Vec<u64> = log
+        .messages::<T>()
+        .map_err(|e| format!("{e:#}"))?
+        .iter()
+        .map(|m| m.header().k)
+        .collect();
+    Ok(ks
+        .windows(2)
+        .map(|w| w[1].saturating_sub(w[0]).saturating_sub(1))
+        .sum())
 }
 
 impl LogInfo {
-    /// Reads the counts the logger wrote when it finalized `path`.
+    /// Reads the counts the logger wrote when it finalized `path`, or the
+    /// readable part of a log it did not finalize.
     pub fn read(path: &Path) -> Result<Self, String> {
-        let log = capstep_replay::read::Log::read(path).map_err(|e| format!("{e:#}"))?;
-        let count = |key: &str| -> Result<u64, String> {
-            log.meta(capstep_logger::writer::COUNTS, key)
-                .and_then(|v| v.parse().ok())
-                .ok_or_else(|| format!("{}: no `{key}` in its counts record", path.display()))
-        };
+        let log = Log::read(path).map_err(|e| format!("{e:#}"))?;
+        let bytes = std::fs::metadata(path).map_or(0, |m| m.len());
+        Self::of(&log, bytes)
+    }
+
+    /// What `log` (a file of `bytes` bytes) holds.
+    pub fn of(log: &Log, bytes: u64) -> Result<Self, String> {
+        let path = log.path.display().to_string();
+        if log.metadata.contains_key(COUNTS) {
+            let count = |key: &str| -> Result<u64, String> {
+                log.meta(COUNTS, key)
+                    .and_then(|v| v.parse().ok())
+                    .ok_or_else(|| format!("{path}: no `{key}` in its counts record"))
+            };
+            return Ok(Self {
+                cycles: count("cycles")?,
+                messages: count("messages")?,
+                dropped: count("dropped")?,
+                finalized: true,
+                bytes,
+                last_cycle: None,
+                last_t: None,
+                damage: None,
+                logger_ended: None,
+                path,
+            });
+        }
+        use capstep_interfaces as m;
+        let sensors = log.messages::<m::Sensors>().map_err(|e| format!("{e:#}"))?;
+        let dropped = gaps::<m::Sensors>(log)?
+            + gaps::<m::Command>(log)?
+            + gaps::<m::Push>(log)?
+            + gaps::<m::GroundTruth>(log)?
+            + gaps::<m::State>(log)?
+            + gaps::<m::StepPlan>(log)?
+            + gaps::<m::JointTargets>(log)?
+            + gaps::<m::MotionState>(log)?;
         Ok(Self {
-            path: path.display().to_string(),
-            cycles: count("cycles")?,
-            messages: count("messages")?,
-            dropped: count("dropped")?,
+            cycles: sensors.len() as u64,
+            messages: log.channels.values().map(|c| c.messages.len() as u64).sum(),
+            dropped,
+            finalized: false,
+            bytes,
+            last_cycle: sensors.last().map(|s| s.header.k),
+            last_t: sensors.last().map(|s| s.header.t),
+            damage: Some(
+                log.damage
+                    .as_ref()
+                    .map_or_else(|| "no counts record".to_owned(), |d| d.reason.clone()),
+            ),
+            logger_ended: None,
+            path,
         })
+    }
+
+    /// One line for the console.
+    pub fn summary(&self) -> String {
+        let counts = format!(
+            "{} cycles, {} messages, {} dropped",
+            self.cycles, self.messages, self.dropped
+        );
+        let ended = self
+            .logger_ended
+            .as_ref()
+            .map_or_else(String::new, |e| format!(" (the logger ended: {e})"));
+        if self.finalized {
+            return format!("log written to {}: {counts}{ended}", self.path);
+        }
+        let upto = match (self.last_cycle, self.last_t) {
+            (Some(k), Some(t)) => format!("up to cycle {k} (t = {t:.3} s)"),
+            _ => "no cycle".to_owned(),
+        };
+        format!(
+            "log {} was not finalized{ended}: readable {upto}, {counts}, {} bytes; {}",
+            self.path,
+            self.bytes,
+            self.damage.as_deref().unwrap_or("")
+        )
     }
 }
 
@@ -167,6 +277,67 @@ impl LaunchReport {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A log of Sensors k = 0..30 without k = 5, 6, a chunk closed after
+    /// every tenth; the file as a SIGKILL after cycle 19's chunk leaves it,
+    /// and finalized.
+    fn logs() -> (Vec<u8>, Vec<u8>) {
+        use capstep_logger::{channels, record::Recorder, writer::LogWriter};
+        let path =
+            std::env::temp_dir().join(format!("capstep-loginfo-{}.mcap", std::process::id()));
+        let specs = channels::all().unwrap();
+        let file = LogWriter::create(&path, &[], &specs).unwrap();
+        let mut rec = Recorder::new(Some(file), None, &specs).unwrap();
+        let mut killed = Vec::new();
+        for k in (0..30u64).filter(|k| ![5, 6].contains(k)) {
+            let mut s = capstep_interfaces::Sensors::default();
+            s.header.k = k;
+            s.header.t = k as f64 * 0.005;
+            rec.cycle(&s).unwrap();
+            if k % 10 == 9 {
+                rec.flush_now().unwrap();
+            }
+            if k == 24 {
+                killed = std::fs::read(&path).unwrap();
+            }
+        }
+        rec.finish().unwrap();
+        let done = std::fs::read(&path).unwrap();
+        std::fs::remove_file(&path).unwrap();
+        (killed, done)
+    }
+
+    #[test]
+    fn a_log_without_its_counts_is_reported_by_its_readable_part() {
+        let (killed, done) = logs();
+        let info = |buf: &[u8]| {
+            let log = Log::parse(Path::new("run.mcap"), buf).unwrap();
+            LogInfo::of(&log, buf.len() as u64).unwrap()
+        };
+        let k = info(&killed);
+        assert!(!k.finalized);
+        assert_eq!((k.cycles, k.dropped), (18, 2));
+        assert_eq!((k.last_cycle, k.last_t), (Some(19), Some(0.095)));
+        assert_eq!(k.messages, 18);
+        assert_eq!(k.bytes, killed.len() as u64);
+        assert!(k.damage.is_some());
+        let line = k.summary();
+        assert!(
+            line.contains("not finalized: readable up to cycle 19 (t = 0.095 s)"),
+            "{line}"
+        );
+        let d = info(&done);
+        assert!(d.finalized);
+        assert_eq!((d.cycles, d.dropped, d.last_cycle), (28, 2, None));
+        assert!(d
+            .summary()
+            .starts_with("log written to run.mcap: 28 cycles"));
+        // The report of an older launcher (no `finalized`) reads as finalized.
+        let old: LogInfo =
+            serde_json::from_str(r#"{"path":"a.mcap","cycles":3,"messages":30,"dropped":0}"#)
+                .unwrap();
+        assert!(old.finalized);
+    }
 
     #[test]
     fn sim_fields_pass_through_and_extras_survive() {

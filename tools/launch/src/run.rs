@@ -201,11 +201,12 @@ pub fn run(cfg: LaunchConfig, args: LaunchArgs) -> anyhow::Result<ExitCode> {
         .filter(|_| planned.iter().any(|p| p.name == LOGGER))
     {
         match LogInfo::read(path) {
-            Ok(info) => {
-                console.note(&format!(
-                    "log written to {}: {} cycles, {} messages, {} dropped",
-                    info.path, info.cycles, info.messages, info.dropped
-                ));
+            Ok(mut info) => {
+                info.logger_ended = children
+                    .iter()
+                    .filter(|c| c.name == LOGGER && !c.stopped)
+                    .find_map(|c| c.exit.as_ref().map(logger_ended));
+                console.note(&info.summary());
                 report.log = Some(info);
             }
             Err(e) => console.note(&format!("the log is not readable: {e}")),
@@ -220,6 +221,15 @@ pub fn run(cfg: LaunchConfig, args: LaunchArgs) -> anyhow::Result<ExitCode> {
         }
     }
     Ok(ExitCode::from(code))
+}
+
+/// How a logger that exited by itself ended, for the report.
+fn logger_ended(st: &std::process::ExitStatus) -> String {
+    let how = describe_exit(st);
+    match st.code() {
+        Some(c) if c == i32::from(exit::LOG_DISK_FULL) => format!("{how}: its disk is full"),
+        _ => how,
+    }
 }
 
 fn summarise(console: &Console, r: &LaunchReport, outcome: &str) {

@@ -15,7 +15,7 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use capstep_interfaces::{
-    ProcessEvent, EVENT_EXITED, EVENT_RESTARTED, EVENT_SWAPPED, EVENT_SWAP_FAILED,
+    exit, ProcessEvent, EVENT_EXITED, EVENT_RESTARTED, EVENT_SWAPPED, EVENT_SWAP_FAILED,
 };
 use nix::sys::signal::{killpg, Signal};
 use serde_json::json;
@@ -230,10 +230,19 @@ impl Supervisor {
         });
         let at_text = at.map_or_else(String::new, |t| format!(" at sim time {t:.3} s"));
         let decision = match policy.decide(&st, count) {
-            // A new logger would start the log file over.
-            Decision::Restart(_) if name == super::node_flags::LOGGER => {
-                self.console
-                    .note("the logger is not restarted: it would overwrite the log");
+            // A new logger would start the log file over, and the run does
+            // not depend on one: it goes on without (the lockstep simulator
+            // stops waiting for a logger that has gone).
+            _ if name == super::node_flags::LOGGER => {
+                let why = match st.code() {
+                    Some(c) if c == i32::from(exit::LOG_DISK_FULL) => {
+                        "its disk is full; the log ends at its last complete chunk"
+                    }
+                    _ => "the log ends at its last complete chunk",
+                };
+                self.console.note(&format!(
+                    "the logger is not restarted ({why}): the run goes on without a log"
+                ));
                 Decision::LetGo
             }
             d => d,
