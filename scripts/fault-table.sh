@@ -4,7 +4,9 @@
 # the fault injected by a [[process_fault]] (or, for the full disk, a 4 MiB
 # tmpfs as the log's directory; needs root). Each fault comes 20 ms before
 # a 3 N·s push, on the spot (6.28 s, push at 6.30 s) or walking forward
-# (14.98 s, push at 15.00 s). Prints one markdown row per run.
+# (14.98 s, push at 15.00 s). Prints one markdown row per run; "log lost" is
+# sim time recorded but not readable: up to the kill, or up to the time the
+# disk filled, for those faults, else up to the end.
 # Usage: [PHASES="spot forward"] [ROWS="stall:balance kill:motion ..."] scripts/fault-table.sh
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -33,11 +35,12 @@ for phase in ${PHASES:-spot forward}; do
     esac
     $B launch "$out/launch.toml" --realtime --instance "ft-$$-$kind-$proc" --scenario "$scn" \
       --log "$log" --report "$out/r.json" > "$out/run.log" 2>&1 || true
-    python3 - "$out/r.json" "$log" "$kind:$proc" "$phase" "$at" <<'PY'
-import json, sys
+    python3 - "$out/r.json" "$log" "$kind:$proc" "$phase" "$at" "$out/run.log" <<'PY'
+import json, re, sys
 from mcap.stream_reader import StreamReader
 from mcap.records import Message
-rep, log, fault, phase, at = sys.argv[1], sys.argv[2], sys.argv[3], sys.argv[4], float(sys.argv[5])
+rep, log, fault, phase, at, console = sys.argv[1:7]
+at = float(at)
 r = json.load(open(rep))
 # The log as far as it reads, without its summary (a killed logger has none).
 last = 0.0
@@ -48,7 +51,15 @@ try:
                 last = max(last, rec.log_time * 1e-9)
 except Exception:
     pass
-lost = max(0.0, r.get("sim_time", 0.0) - last)
+# Lost: what was recorded before the logger stopped (killed at the fault's
+# time, or the time its disk filled) but is not readable; else to the end.
+end = r.get("sim_time", 0.0)
+if fault == "kill:logger":
+    end = at
+full = re.search(r'"disk_full":\{"t":([0-9.]+)', open(console, errors="replace").read())
+if full:
+    end = float(full.group(1))
+lost = max(0.0, end - last)
 x = r["restarts"][0] if r["restarts"] else {}
 f = r["process_faults"][0] if r["process_faults"] else {}
 ms = lambda v: "-" if v is None else f"{v * 1e3:.1f}"

@@ -236,6 +236,20 @@ pub fn process_alive(pid: u32) -> bool {
     }
 }
 
+/// Whether process `pid` is runnable (state R in `/proc/PID/stat`): on a
+/// CPU or waiting for one. A stopped (T), sleeping (S) or blocked (D)
+/// process is not. Linux only.
+pub fn process_runnable(pid: u32) -> bool {
+    std::fs::read_to_string(format!("/proc/{pid}/stat"))
+        .is_ok_and(|stat| stat_state(&stat) == Some("R"))
+}
+
+/// The state field of a `/proc/PID/stat` line.
+fn stat_state(stat: &str) -> Option<&str> {
+    let i = stat.rfind(')')?;
+    stat[i + 1..].split_whitespace().next()
+}
+
 /// PF_EXITING of the kernel's task flags (include/linux/sched.h).
 const PF_EXITING: u64 = 0x4;
 
@@ -371,6 +385,9 @@ mod tests {
         assert!(!stat_alive("42 (capstep) R 1 42 42 0 -1 4194564 0"));
         assert!(!stat_alive("42 (capstep) S 1 42"));
         assert!(!stat_alive("garbage"));
+        assert_eq!(stat_state("42 (a) R) R 1 42"), Some("R"));
+        assert_eq!(stat_state("42 (capstep) T 1 42"), Some("T"));
+        assert_eq!(stat_state("garbage"), None);
     }
 
     #[test]
@@ -390,9 +407,20 @@ mod tests {
             .unwrap();
         let pid = child.id();
         assert!(process_alive(pid));
+        // Asleep (S), then stopped (T): alive, and not runnable (once the
+        // signal has been handled).
+        let settled = || {
+            let t0 = std::time::Instant::now();
+            while process_runnable(pid) && t0.elapsed() < Duration::from_secs(2) {
+                std::thread::sleep(Duration::from_millis(1));
+            }
+            !process_runnable(pid)
+        };
+        assert!(settled());
         // Stopped (SIGSTOP) is alive: a stall is not a death.
         signal(pid, "-STOP");
         assert!(process_alive(pid));
+        assert!(settled());
         signal(pid, "-KILL");
         // Not reaped yet: a zombie.
         let t0 = std::time::Instant::now();

@@ -9,16 +9,18 @@
 //! swap the successor that sent ACTIVE.
 //!
 //! In realtime a process that has not published a cycle by the standby's
-//! deadline has broken its contract (stopped, hung, far too slow): the
-//! standby fences it (SIGKILL), and once it is dead publishes in its place,
-//! so a stalled motion layer costs no deadline. The kill is what keeps the
-//! rule: a fenced process never publishes again.
+//! deadline and is not runnable (stopped, asleep, blocked: not merely kept
+//! off its CPU by a higher priority) has broken its contract: the standby
+//! fences it (SIGKILL), and once it is dead publishes in its place, so a
+//! stalled motion layer costs no deadline. The kill is what keeps the rule:
+//! a fenced process never publishes again. A runnable process that does not
+//! publish (a busy loop) is left to the launcher's watchdog.
 
 use std::time::Duration;
 
 use capstep_interfaces::messages::{Handover, HANDOVER_ACTIVE};
 
-use crate::handover::process_alive;
+use crate::handover::{process_alive, process_runnable};
 
 /// When, after its Sensors, the standby expects the running process's
 /// outputs of a cycle (the running process's own plan deadline plus a
@@ -50,6 +52,11 @@ impl Watch {
     /// ([`process_alive`]).
     pub fn dead(&self) -> bool {
         !process_alive(self.pid)
+    }
+
+    /// True while the watched process is runnable ([`process_runnable`]).
+    pub fn runnable(&self) -> bool {
+        process_runnable(self.pid)
     }
 
     /// Kills the watched process (SIGKILL).

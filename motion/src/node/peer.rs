@@ -84,7 +84,12 @@ impl StandingBy<'_> {
                 return Ok((ms, jt, fenced));
             }
             let now = Instant::now();
-            if self.fence && fenced.is_none() && now >= expected && jt.is_none() {
+            if self.fence
+                && fenced.is_none()
+                && now >= expected
+                && jt.is_none()
+                && !self.watch.runnable()
+            {
                 match self.watch.fence() {
                     Ok(()) => {
                         fenced = Some(now - received);

@@ -278,9 +278,14 @@ impl Supervisor {
             }
             return None;
         }
-        // Its last MotionState before its resources go.
+        // Its last MotionState before its resources go (and what came on
+        // the handover topic meanwhile).
         if let Some(m) = self.monitor.as_mut() {
-            m.poll();
+            let msgs = m.poll();
+            if let Some(job) = self.job.as_mut() {
+                job.observe(&msgs);
+            }
+            self.fenced(&msgs);
         }
         if let Err(e) = clean_instance(&self.instance) {
             self.console.note(&format!("bus cleanup after {name}: {e}"));
