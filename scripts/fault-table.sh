@@ -56,7 +56,7 @@ except Exception:
 end = r.get("sim_time", 0.0)
 if fault == "kill:logger":
     end = at
-full = re.search(r'"disk_full":\{"t":([0-9.]+)', open(console, errors="replace").read())
+full = re.search(r'"disk_full":\{[^}]*"t":([0-9.]+)', open(console, errors="replace").read())
 if full:
     end = float(full.group(1))
 lost = max(0.0, end - last)

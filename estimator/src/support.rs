@@ -63,12 +63,21 @@ impl SupportTracker {
         let support = match self.support {
             Some(s) => s,
             None => {
-                // First cycle: the lower foot, or the configured one if level.
+                // First cycle (also of a restarted estimator, mid-walk):
+                // the lower foot; if level, the more loaded one; else the
+                // configured one.
                 let d = height[1] - height[0];
+                let df = force[0] - force[1];
                 let s = if d > p.touch_height {
                     Side::Left
                 } else if d < -p.touch_height {
                     Side::Right
+                } else if p.contact_force > 0.0 && df.is_finite() && df.abs() >= p.contact_force {
+                    if df > 0.0 {
+                        Side::Left
+                    } else {
+                        Side::Right
+                    }
                 } else {
                     Side::of_support(p.initial_lambda)
                 };
@@ -99,5 +108,25 @@ impl SupportTracker {
             support: self.support(),
             exchanged: exchange,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_first_cycle_takes_the_lower_then_the_loaded_foot() {
+        let p = Params::default();
+        assert!(p.contact_force > 0.0 && p.initial_lambda == -1);
+        let first = |h: [f64; 2], f: [f64; 2]| SupportTracker::new(p).update(h, f).support;
+        // The right sole 2 cm up: left support.
+        assert_eq!(first([0.0, 0.02], [0.0, 0.0]), Side::Left);
+        // Level (a restart near touch-down), the right foot carrying the robot.
+        assert_eq!(first([0.0, 0.001], [20.0, 110.0]), Side::Right);
+        assert_eq!(first([0.0, 0.001], [110.0, 20.0]), Side::Left);
+        // Level and evenly loaded (standing): the configured foot.
+        assert_eq!(first([0.0, 0.0], [66.0, 66.0]), Side::of_support(-1));
+        assert_eq!(first([0.0, 0.0], [f64::NAN, 66.0]), Side::of_support(-1));
     }
 }
