@@ -16,6 +16,7 @@ pub struct BalanceLayer {
     /// Sim time of the last observed support exchange, s.
     last_exchange: Option<f64>,
     last_steps: Option<u32>,
+    last_lambda: Option<i8>,
     /// Inputs with a NaN or ±∞ seen: states whose plan was held, and
     /// commands not latched.
     nonfinite: u64,
@@ -30,6 +31,7 @@ impl BalanceLayer {
             v: [0.0; 3],
             last_exchange: None,
             last_steps: None,
+            last_lambda: None,
             nonfinite: 0,
             last_plan: None,
         }
@@ -67,10 +69,16 @@ impl BalanceLayer {
             };
         }
         let t = state.header.t;
-        if state.support_exchange || self.last_steps.is_some_and(|n| n != state.steps) {
+        // An exchange: flagged, or seen in the step count or the support
+        // sign (one that fell in a gap of the states). A count that goes
+        // back is a restarted estimator, not an exchange.
+        let counted = self.last_steps.is_some_and(|n| state.steps > n);
+        let flipped = self.last_lambda.is_some_and(|l| l != state.lambda);
+        if state.support_exchange || counted || flipped {
             self.last_exchange = Some(t);
         }
         self.last_steps = Some(state.steps);
+        self.last_lambda = Some(state.lambda);
         let input = BalanceInput {
             c: state.c,
             lambda: state.lambda,
@@ -163,6 +171,40 @@ mod tests {
         layer.step(&state(1.02, 4, true), None);
         let plan = layer.step(&state(1.03, 4, false), None);
         assert!(plan.t_step >= p.t_min - 0.01 - 1e-9, "T {}", plan.t_step);
+    }
+
+    #[test]
+    fn a_restarted_estimator_is_not_an_exchange_but_a_missed_one_is_seen() {
+        let p = Params::default();
+        let plan_at = |states: &[State]| {
+            let mut layer = BalanceLayer::new(Balance::new(p).unwrap());
+            states.iter().map(|s| layer.step(s, None)).last().unwrap()
+        };
+        let exchange = state(1.0, 4, true);
+        // Pushed outwards: the law wants the next step at once, t_min
+        // after the exchange at the earliest.
+        let pushed = |t, steps| State {
+            c: [0.0, 0.0, -0.07, -0.6],
+            ..state(t, steps, false)
+        };
+        // Its step count starts over: the step's time still counts from 1.0.
+        let restarted = plan_at(&[exchange, pushed(1.2, 0)]);
+        let on = plan_at(&[exchange, pushed(1.2, 4)]);
+        assert_eq!(restarted.t_step, on.t_step);
+        assert!(on.t_step < p.t_min, "T {}", on.t_step);
+        // The support changed while no state came: an exchange at 1.2.
+        let flipped = State {
+            lambda: 1,
+            ..state(1.2, 0, false)
+        };
+        let flagged = State {
+            lambda: 1,
+            ..state(1.2, 5, true)
+        };
+        assert_eq!(
+            plan_at(&[exchange, flipped]).t_step,
+            plan_at(&[exchange, flagged]).t_step
+        );
     }
 
     #[test]
