@@ -7,23 +7,9 @@
 
 mod common;
 
-use std::process::Command;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use serde_json::Value;
-
-use common::EXE;
-
-fn status(inst: &str) -> Option<Value> {
-    let o = Command::new(EXE)
-        .args(["status", "--instance", inst, "--json"])
-        .output()
-        .ok()?;
-    o.status
-        .success()
-        .then(|| serde_json::from_slice(&o.stdout).ok())
-        .flatten()
-}
 
 /// The current process `name` of the run, if there is one.
 fn find_current<'a>(s: &'a Value, name: &str) -> Option<&'a Value> {
@@ -82,18 +68,6 @@ fn start_walk(tag: &str) -> Walk {
     }
 }
 
-/// Waits until `ok(status)` holds.
-fn wait(inst: &str, what: &str, ok: impl Fn(&Value) -> bool) -> Value {
-    let t0 = Instant::now();
-    loop {
-        if let Some(s) = status(inst).filter(|s| ok(s)) {
-            return s;
-        }
-        assert!(t0.elapsed() < Duration::from_secs(60), "{what}");
-        std::thread::sleep(Duration::from_millis(30));
-    }
-}
-
 #[test]
 fn each_layer_killed_in_turn_is_restarted_and_the_run_goes_on() {
     let Walk {
@@ -109,13 +83,14 @@ fn each_layer_killed_in_turn_is_restarted_and_the_run_goes_on() {
     // blind inner loop (issue "faults beyond a crash").
     for (layer, at) in [("motion", 2.0), ("estimator", 4.8), ("balance", 7.3)] {
         let k = common::cycles_in(at);
-        let s = wait(&inst, "the run goes on", |s| {
+        let s = common::wait_status(&inst, "the run goes on", |s| {
             s["sim"]["k"].as_u64() >= Some(k)
         });
         let (pid, _) = current(&s, layer);
         // Motion's hot standby (`standby = true`) is what replaces it.
         let standby = (layer == "motion").then(|| {
-            let s = wait(&inst, "motion's standby runs", |s| standby_pid(s).is_some());
+            let s =
+                common::wait_status(&inst, "motion's standby runs", |s| standby_pid(s).is_some());
             standby_pid(&s).unwrap()
         });
         nix::sys::signal::kill(
@@ -124,12 +99,12 @@ fn each_layer_killed_in_turn_is_restarted_and_the_run_goes_on() {
         )
         .unwrap();
         killed.push(pid);
-        let s = wait(&inst, "restarted", |s| current(s, layer).1 == 1);
+        let s = common::wait_status(&inst, "restarted", |s| current(s, layer).1 == 1);
         assert_ne!(current(&s, layer).0, pid);
         if let Some(standby) = standby {
             assert_eq!(current(&s, "motion").0, standby, "{s}");
             // And a new standby is started for it.
-            let s = wait(&inst, "a new standby", |s| {
+            let s = common::wait_status(&inst, "a new standby", |s| {
                 standby_pid(s).is_some_and(|p| p != standby)
             });
             assert_eq!(current(&s, "motion").0, standby, "{s}");
@@ -211,7 +186,7 @@ fn a_stopped_motion_process_is_found_stalled_and_replaced_by_its_standby() {
         launcher,
     } = start_walk("stopmotion");
     let k = common::cycles_in(2.0);
-    let s = wait(&inst, "the standby runs", |s| {
+    let s = common::wait_status(&inst, "the standby runs", |s| {
         s["sim"]["k"].as_u64() >= Some(k) && standby_pid(s).is_some()
     });
     let (pid, _) = current(&s, "motion");

@@ -22,32 +22,9 @@ use common::EXE;
 /// Sim time of the run, s.
 const DURATION: f64 = 8.0;
 
-fn status(inst: &str) -> Option<Value> {
-    let o = Command::new(EXE)
-        .args(["status", "--instance", inst, "--json"])
-        .output()
-        .ok()?;
-    o.status
-        .success()
-        .then(|| serde_json::from_slice(&o.stdout).ok())
-        .flatten()
-}
-
 /// The simulator's cycle, as the launcher's status sees it.
 fn sim_k(s: &Value) -> u64 {
     s["sim"]["k"].as_u64().unwrap_or(0)
-}
-
-/// Waits until the status satisfies `ok`.
-fn wait(inst: &str, what: &str, ok: impl Fn(&Value) -> bool) -> Value {
-    let t0 = Instant::now();
-    loop {
-        if let Some(s) = status(inst).filter(|s| ok(s)) {
-            return s;
-        }
-        assert!(t0.elapsed() < Duration::from_secs(60), "{what}");
-        std::thread::sleep(Duration::from_millis(20));
-    }
 }
 
 fn logger_pid(s: &Value) -> Pid {
@@ -118,23 +95,9 @@ impl Walk {
 }
 
 /// The Python `mcap` StreamReader's view of `log` (tests/read_truncated.py):
-/// it needs no summary. Fails the test when python3 or the packages of
-/// tests/clients/requirements.txt are missing: the check never skips.
+/// it needs no summary.
 fn python_read(log: &Path) -> Value {
-    let script = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/read_truncated.py");
-    let need = "python3 with tools/capstep/tests/clients/requirements.txt \
-                (python3 -m pip install -r tools/capstep/tests/clients/requirements.txt)";
-    let o = Command::new("python3")
-        .arg(script)
-        .arg(log)
-        .output()
-        .unwrap_or_else(|e| panic!("the log check needs {need}: {e}"));
-    assert!(
-        o.status.success(),
-        "the log check needs {need}: {}",
-        String::from_utf8_lossy(&o.stderr)
-    );
-    serde_json::from_slice(&o.stdout).unwrap()
+    common::python_json("read_truncated.py", log)
 }
 
 /// The last readable cycle (of `/sensors`) of an unfinalized `log`, checked
@@ -169,12 +132,12 @@ fn a_killed_logger_leaves_a_log_readable_to_within_a_second_of_the_kill() {
     let walk = start_walk("killlogger", None);
     let inst = walk.inst.clone();
     let log = walk.log.clone();
-    let s = wait(&inst, "the run starts", |s| {
+    let s = common::wait_status(&inst, "the run starts", |s| {
         sim_k(s) >= common::cycles_in(3.0)
     });
     kill(logger_pid(&s), Signal::SIGKILL).unwrap();
     // The cycle of the kill is at most this.
-    let killed = sim_k(&status(&inst).expect("status after the kill"));
+    let killed = sim_k(&common::status(&inst).expect("status after the kill"));
     let (r, err, dir) = walk.finish();
     assert!(
         err.contains("killed by signal 9 (SIGKILL)); not restarted"),
@@ -215,16 +178,16 @@ fn a_killed_logger_leaves_a_log_readable_to_within_a_second_of_the_kill() {
 fn a_stalled_logger_is_declared_dead_after_the_timeout_and_the_run_goes_on() {
     let walk = start_walk("stoplogger", None);
     let inst = walk.inst.clone();
-    let s = wait(&inst, "the run starts", |s| {
+    let s = common::wait_status(&inst, "the run starts", |s| {
         sim_k(s) >= common::cycles_in(2.0)
     });
     let logger = logger_pid(&s);
     kill(logger, Signal::SIGSTOP).unwrap();
     let stopped_at = Instant::now();
-    let k0 = sim_k(&status(&inst).expect("status"));
+    let k0 = sim_k(&common::status(&inst).expect("status"));
     // The simulator gets LOG_LAG cycles ahead, waits, then goes on, past
     // what the logger's subscribers can hold (512 cycles).
-    let s = wait(&inst, "the run goes on without the logger", |s| {
+    let s = common::wait_status(&inst, "the run goes on without the logger", |s| {
         sim_k(s) > k0 + 512 + common::cycles_in(0.5)
     });
     let waited = stopped_at.elapsed();

@@ -314,14 +314,22 @@ pub fn run_pipeline(tag: &str, log: &Path, duration: &str) -> Value {
 
 /// The continuity of the joint targets and the launcher's events in `log`
 /// (tests/swap_continuity.py, read with the Python `mcap` package, not
-/// capstep's reader). Fails the test when python3 or the packages of
-/// tests/clients/requirements.txt are missing: the check never skips.
+/// capstep's reader).
 pub fn continuity(log: &Path) -> Value {
-    let script = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/swap_continuity.py");
+    python_json("swap_continuity.py", log)
+}
+
+/// The JSON that the Python script `tests/<script>` prints for `log`. Fails
+/// the test when python3 or the packages of
+/// tests/clients/requirements.txt are missing: the check never skips.
+pub fn python_json(script: &str, log: &Path) -> Value {
+    let script = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests")
+        .join(script);
     let need = "python3 with tools/capstep/tests/clients/requirements.txt \
                 (python3 -m pip install -r tools/capstep/tests/clients/requirements.txt)";
     let o = Command::new("python3")
-        .arg(script)
+        .arg(&script)
         .arg(log)
         .output()
         .unwrap_or_else(|e| panic!("the log check needs {need}: {e}"));
@@ -331,4 +339,28 @@ pub fn continuity(log: &Path) -> Value {
         String::from_utf8_lossy(&o.stderr)
     );
     serde_json::from_slice(&o.stdout).unwrap()
+}
+
+/// `capstep status --instance INST --json`, if the run answers.
+pub fn status(inst: &str) -> Option<Value> {
+    let o = Command::new(EXE)
+        .args(["status", "--instance", inst, "--json"])
+        .output()
+        .ok()?;
+    o.status
+        .success()
+        .then(|| serde_json::from_slice(&o.stdout).ok())
+        .flatten()
+}
+
+/// Waits (at most 60 s) until the run's status satisfies `ok`.
+pub fn wait_status(inst: &str, what: &str, ok: impl Fn(&Value) -> bool) -> Value {
+    let t0 = std::time::Instant::now();
+    loop {
+        if let Some(s) = status(inst).filter(|s| ok(s)) {
+            return s;
+        }
+        assert!(t0.elapsed() < Duration::from_secs(60), "{what}");
+        std::thread::sleep(Duration::from_millis(20));
+    }
 }
