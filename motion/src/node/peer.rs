@@ -70,8 +70,8 @@ pub(super) struct StandingBy<'a> {
 impl StandingBy<'_> {
     /// The running process's MotionState[k] and JointTargets[k], waited for
     /// until `received` + the wait, or until the watched process is found
-    /// dead (looked for until the latest time to stand in). True as well if
-    /// this call fenced it: how long after `received`.
+    /// dead (looked for until the latest time to stand in); and, if this
+    /// call fenced it, how long after `received`.
     pub(super) fn running_outputs(&self, k: u64, received: Instant) -> Result<Outputs, BusError> {
         let (expected, latest) = (received + self.wait.0, received + self.wait.1);
         let (mut ms, mut jt) = (None, None);
