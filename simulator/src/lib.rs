@@ -17,6 +17,7 @@ pub mod noise;
 pub mod report;
 pub mod schedule;
 pub mod sim;
+pub mod stance;
 pub mod world;
 
 pub use config::{SensorNoise, SimConfig};

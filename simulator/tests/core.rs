@@ -427,32 +427,6 @@ fn a_sole_within_the_contact_prediction_distance_is_not_touching() {
     assert!(last.sensors.foot_force.iter().all(|&f| f > 20.0));
 }
 
-/// Joint angles that stand on the left sole alone: the whole-body CoM over
-/// its centre, the right sole `lift` m above the ground.
-fn one_leg_pose(lift: f64) -> capstep_interfaces::Legs {
-    use capstep_model::robot::{Robot, Side};
-    use nalgebra::{Isometry3, Translation3, Vector3};
-    let r = Robot::builtin();
-    let standing = r.fk(&r.standing_pose());
-    let right = standing.other_sole_in_sole(Side::Left);
-    let mut shift = Vector3::zeros();
-    let mut q = r.standing_pose();
-    for _ in 0..20 {
-        // Trunk at `shift` over the left sole; both soles relative to it.
-        let trunk = Isometry3::from(Translation3::from(
-            standing.com_reference_in_sole(Side::Left) + shift,
-        ));
-        let lifted = Translation3::new(0.0, 0.0, lift) * right;
-        q = r
-            .ik(&trunk.inverse(), &(trunk.inverse() * lifted))
-            .expect("reachable");
-        let com = r.fk(&q).com_in_sole(Side::Left);
-        shift.x -= com.x;
-        shift.y -= com.y;
-    }
-    q
-}
-
 #[test]
 fn a_loaded_sole_neither_sinks_nor_slides_nor_turns() {
     // Standing on the left foot alone, held: it carries the whole weight.
@@ -464,7 +438,11 @@ fn a_loaded_sole_neither_sinks_nor_slides_nor_turns() {
     });
     // 1 s to shift the CoM over the left sole, 1 s to lift the right one, 1 s
     // to settle.
-    let (start, over, end) = (sim.standing(), one_leg_pose(0.0), one_leg_pose(0.03));
+    let (start, over, end) = (
+        sim.standing(),
+        capstep_simulator::stance::one_leg(0.0),
+        capstep_simulator::stance::one_leg(0.03),
+    );
     let blend = |a: &capstep_interfaces::Legs, b: &capstep_interfaces::Legs, s: f64| {
         let s = s.clamp(0.0, 1.0);
         let s = s * s * (3.0 - 2.0 * s);

@@ -12,6 +12,7 @@
 
 pub mod bus_probe;
 pub mod echo;
+mod physics;
 mod procstat;
 mod realtime;
 mod speed;
@@ -34,6 +35,11 @@ smallest whole multiple of the control rate that is >= 1000 Hz.
 --speed: lockstep with an MCAP log, then the bare held simulator; prints \
 both sim speeds and their ratio.
 
+--physics: the held robot stepped in rapier and in MuJoCo (Python `mujoco`, \
+pip install -r scripts/physics-peer/requirements.txt), alternately --repeat \
+times; prints each engine's per-step cost and speed, their ratio, and the \
+CoM trajectories after the same push compared.
+
 Exit status: 0 measured; 1 the robot fell; 2 bad input or a process failed; \
 130 interrupted.")]
 pub struct BenchArgs {
@@ -52,7 +58,16 @@ pub struct BenchArgs {
     /// Measure lockstep sim speed (pipeline with logging vs. bare simulator).
     #[arg(long)]
     pub speed: bool,
-    /// --speed: alternate this many bare and pipeline runs; the median counts.
+    /// Compare the simulator's physics with MuJoCo's on the same robot.
+    #[arg(long, conflicts_with_all = ["speed", "rt"])]
+    pub physics: bool,
+    /// --physics: timed physics steps per engine and run.
+    #[arg(long, default_value_t = 5000, value_name = "N")]
+    pub steps: usize,
+    /// --physics: the push on the trunk's CoM, N·s, as x,y,z in W.
+    #[arg(long, default_value = "0,1,0", value_name = "X,Y,Z")]
+    pub push: String,
+    /// --speed, --physics: alternate this many runs; the median counts.
     #[arg(long, default_value_t = 3)]
     pub repeat: usize,
     /// SCHED_FIFO falling along the chain (estimator 80 > balance 75 >
@@ -197,7 +212,13 @@ pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
         .instance
         .clone()
         .unwrap_or_else(|| format!("bench-{}", std::process::id()));
-    if args.speed {
+    if args.physics {
+        let push = parse_push(&args.push)?;
+        if args.steps == 0 {
+            anyhow::bail!("--steps: expected at least 1");
+        }
+        physics::run(&args, args.steps, push)
+    } else if args.speed {
         speed::run(&args, rate, duration.unwrap_or(20.0), &instance)
     } else {
         realtime::run(
@@ -206,6 +227,19 @@ pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
             duration.unwrap_or(10.0),
             &instance,
         )
+    }
+}
+
+/// `--push x,y,z`: three finite numbers, N·s.
+fn parse_push(s: &str) -> anyhow::Result<[f64; 3]> {
+    let v: Vec<f64> = s
+        .split(',')
+        .map(|x| x.trim().parse::<f64>())
+        .collect::<Result<_, _>>()
+        .map_err(|e| anyhow::anyhow!("--push: {e} in {s:?} (expected x,y,z in N·s)"))?;
+    match v[..] {
+        [x, y, z] if v.iter().all(|a| a.is_finite()) => Ok([x, y, z]),
+        _ => anyhow::bail!("--push: expected three finite numbers x,y,z in N·s, found {s:?}"),
     }
 }
 
@@ -234,6 +268,15 @@ mod tests {
             assert_eq!(p, want, "{hz} Hz");
             let ratio = p / hz;
             assert!((ratio - ratio.round()).abs() < 1e-9 && ratio >= 1.0);
+        }
+    }
+
+    #[test]
+    fn a_push_is_three_finite_numbers() {
+        assert_eq!(parse_push("0, 1.5,-2").unwrap(), [0.0, 1.5, -2.0]);
+        for bad in ["1,2", "1,2,3,4", "a,b,c", "1,inf,0", ""] {
+            let e = parse_push(bad).unwrap_err().to_string();
+            assert!(e.starts_with("--push:"), "{bad}: {e}");
         }
     }
 }

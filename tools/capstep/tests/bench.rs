@@ -57,3 +57,46 @@ fn realtime_bench_prints_latency_missed_deadlines_and_cpu_per_process() {
     assert!(cpu["simulator"].as_f64().unwrap() > 0.0, "{j}");
     assert_eq!(j["fell"], false, "{j}");
 }
+
+/// `capstep bench --physics`, briefly: rapier and MuJoCo (the pinned Python
+/// peer, `scripts/physics-peer/requirements.txt`) on the same held robot
+/// under the same push. No timing thresholds; the physics must agree.
+#[test]
+fn physics_bench_steps_the_same_robot_in_rapier_and_mujoco() {
+    let out = Command::new(EXE)
+        .args(["bench", "--physics", "--repeat", "1", "--steps", "300"])
+        .args(["--push", "0,1,0", "--json"])
+        .output()
+        .expect("run capstep bench --physics");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "exit {:?}\n{stderr}", out.status);
+    let j: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON");
+    let f = |v: &serde_json::Value| v.as_f64().unwrap_or(f64::NAN);
+    for engine in ["rapier", "mujoco"] {
+        let e = &j[engine];
+        let s = &e["step_us"];
+        assert!(
+            f(&s["p50"]) > 0.0 && f(&s["p50"]) <= f(&s["p99"]),
+            "{engine}: {e}"
+        );
+        assert!(f(&e["speed"]) > 0.0);
+        // The kick delivers J: momentum conservation to 1 %.
+        let dp = &e["push"]["momentum_change"];
+        assert!((f(&dp[1]) - 1.0).abs() < 0.01, "{engine}: Δp {dp}");
+        assert!(f(&dp[0]).abs() < 0.01 && f(&dp[2]).abs() < 0.01);
+        assert_eq!(e["push"]["fell"], false, "{engine}");
+        // 0.5 s every 10 ms, from the push.
+        assert_eq!(e["push"]["trajectory"].as_array().map(Vec::len), Some(51));
+    }
+    // The same robot: its first swing after the push (set by the momentum,
+    // the masses and the servos) within 25 % (BENCHMARKS.md, "Simulator").
+    let peak = f(&j["rapier_peak_along_push"]);
+    assert!(peak > 0.001, "the push moved the CoM by {peak} m");
+    assert!(f(&j["peak_rel_diff"]) < 0.25, "{j}");
+    assert!(
+        (f(&j["step_ratio"])
+            - f(&j["rapier"]["step_us"]["p50"]) / f(&j["mujoco"]["step_us"]["p50"]))
+        .abs()
+            < 1e-9
+    );
+}
