@@ -125,13 +125,26 @@ impl Watchdog {
                     since: now,
                 };
             }
+        }
+        // The first layer in the chain past the limit, unless a layer before
+        // it owes the same cycle or an earlier one: then it is held back (in
+        // lockstep motion waits for balance's plan, and it may have started
+        // to owe a look earlier than balance did).
+        for (i, (p, _)) in CHAIN.iter().enumerate() {
+            let Some(owed) = self.owed.get(p) else {
+                continue;
+            };
+            let held = CHAIN[..i]
+                .iter()
+                .any(|(q, _)| self.owed.get(q).is_some_and(|o| o.cycle <= owed.cycle));
             let owed_for = now.saturating_duration_since(owed.since);
-            if seen.stall.is_none() && owed_for >= self.limit {
+            if !held && owed_for >= self.limit {
                 seen.stall = Some(Stall {
                     process: p,
                     cycle: owed.cycle,
                     owed_for,
                 });
+                break;
             }
         }
         if let Some(s) = seen.stall {
@@ -229,6 +242,24 @@ mod tests {
         let soon = t0 + LOCKSTEP_FLOOR + Duration::from_millis(20);
         assert_eq!(w.observe(soon, &cycles(11, 11, 10, 10)).stall, None);
         assert_eq!(w.observe(soon, &cycles(12, 12, 10, 11)).stall, None);
+    }
+
+    #[test]
+    fn a_layer_held_back_by_a_stall_upstream_is_not_stalled_though_it_owes_longer() {
+        let mut w = Watchdog::new(2, T, true).unwrap();
+        let t0 = Instant::now();
+        // Sensors[11] seen one look before State[11]: motion owes 11 from
+        // t0, balance (stopped at 10) only from the next look.
+        w.observe(t0, &cycles(11, 10, 10, 10));
+        let t1 = t0 + Duration::from_millis(2);
+        w.observe(t1, &cycles(11, 11, 10, 10));
+        let between = t0 + LOCKSTEP_FLOOR + Duration::from_millis(1);
+        assert_eq!(w.observe(between, &cycles(11, 11, 10, 10)).stall, None);
+        let s = w
+            .observe(t1 + LOCKSTEP_FLOOR, &cycles(11, 11, 10, 10))
+            .stall
+            .expect("stalled");
+        assert_eq!((s.process, s.cycle), ("balance", 11));
     }
 
     #[test]
