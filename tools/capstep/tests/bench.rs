@@ -4,7 +4,9 @@
 
 use std::process::Command;
 
-const EXE: &str = env!("CARGO_BIN_EXE_capstep");
+mod common;
+
+use common::EXE;
 
 #[test]
 fn realtime_bench_prints_latency_missed_deadlines_and_cpu_per_process() {
@@ -61,32 +63,16 @@ fn realtime_bench_prints_latency_missed_deadlines_and_cpu_per_process() {
 /// `capstep bench --physics`, briefly: rapier and MuJoCo (the pinned Python
 /// peer, `scripts/physics-peer/requirements.txt`) on the same held robot
 /// under the same push. No timing thresholds; the physics must agree.
-/// Installs the pinned MuJoCo peer from PyPI when `python3` lacks it.
-fn ensure_mujoco() {
-    let has = || {
-        Command::new("python3")
-            .args(["-c", "import mujoco, numpy"])
-            .status()
-            .is_ok_and(|s| s.success())
-    };
-    if !has() {
-        let req = concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/../../scripts/physics-peer/requirements.txt"
-        );
-        let st = Command::new("python3")
-            .args(["-m", "pip", "install", "--quiet", "-r", req])
-            .status();
-        assert!(
-            st.is_ok_and(|s| s.success()) && has(),
-            "the physics bench needs python3 with {req} (python3 -m pip install -r {req})"
-        );
-    }
-}
-
 #[test]
 fn physics_bench_steps_the_same_robot_in_rapier_and_mujoco() {
-    ensure_mujoco();
+    let req = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../scripts/physics-peer/requirements.txt"
+    );
+    assert!(
+        common::python_packages("import mujoco, numpy", req),
+        "the physics bench needs python3 with {req} (python3 -m pip install -r {req})"
+    );
     let out = Command::new(EXE)
         .args(["bench", "--physics", "--repeat", "1", "--steps", "300"])
         .args(["--push", "0,1,0", "--json"])

@@ -33,29 +33,17 @@ fn python_with_mcap() -> Option<&'static str> {
         );
         return None;
     }
-    let has = || {
-        Command::new("python3")
-            .args([
-                "-c",
-                "import mcap.reader, mcap_ros2.decoder, mcap_protobuf.decoder",
-            ])
-            .status()
-            .is_ok_and(|s| s.success())
-    };
-    if !has() {
-        let req = concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/tests/clients/requirements.txt"
-        );
-        let st = Command::new("python3")
-            .args(["-m", "pip", "install", "--quiet", "-r", req])
-            .status()
-            .expect("run pip");
-        assert!(
-            st.success() && has(),
-            "cannot install the Python mcap package"
-        );
-    }
+    let req = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/clients/requirements.txt"
+    );
+    assert!(
+        common::python_packages(
+            "import mcap.reader, mcap_ros2.decoder, mcap_protobuf.decoder",
+            req
+        ),
+        "cannot install the Python mcap package"
+    );
     Some("python3")
 }
 

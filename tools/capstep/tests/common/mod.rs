@@ -319,6 +319,23 @@ pub fn continuity(log: &Path) -> Value {
     python_json("swap_continuity.py", log)
 }
 
+/// Whether `python3` can run `imports` (Python statements), after a
+/// `pip install -r requirements` (pinned) when it could not at first.
+pub fn python_packages(imports: &str, requirements: &str) -> bool {
+    let has = || {
+        Command::new("python3")
+            .args(["-c", imports])
+            .status()
+            .is_ok_and(|s| s.success())
+    };
+    has()
+        || (Command::new("python3")
+            .args(["-m", "pip", "install", "--quiet", "-r", requirements])
+            .status()
+            .is_ok_and(|s| s.success())
+            && has())
+}
+
 /// The JSON that the Python script `tests/<script>` prints for `log`. Fails
 /// the test when python3 or the packages of
 /// tests/clients/requirements.txt are missing: the check never skips.
