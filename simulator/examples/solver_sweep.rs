@@ -53,29 +53,7 @@ fn step_cost(c: &SimConfig) -> f64 {
 
 fn loaded_sole(c: &SimConfig) -> (f64, f64, f64) {
     let mut sim = Sim::new(c.clone(), default_standing()).expect("robot");
-    let (start, over, end) = (
-        sim.standing(),
-        capstep_simulator::stance::one_leg(0.0),
-        capstep_simulator::stance::one_leg(0.03),
-    );
-    let blend = |a: &Legs, b: &Legs, s: f64| {
-        let s = s.clamp(0.0, 1.0);
-        let s = s * s * (3.0 - 2.0 * s);
-        let (a, b) = (a.to_array(), b.to_array());
-        Legs::from_array(std::array::from_fn(|i| a[i] + s * (b[i] - a[i])))
-    };
-    for k in 0..600 {
-        let t = k as f64 / 200.0;
-        let q = if t < 1.0 {
-            blend(&start, &over, t)
-        } else {
-            blend(&over, &end, t - 1.0)
-        };
-        sim.step(&held(q)).expect("finite");
-    }
-    for _ in 0..200 {
-        sim.step(&held(end)).expect("finite");
-    }
+    let end = capstep_simulator::stance::onto_left_sole(&mut sim).expect("finite");
     let o0 = sim.observe();
     let mut worst = (0.0f64, 0.0f64, 0.0f64);
     for _ in 0..800 {

@@ -1,8 +1,11 @@
-//! Joint targets of test stances, from the model's IK.
+//! Test stances: joint targets from the model's IK, and the maneuver that
+//! puts the held robot's whole weight on one sole.
 
 use capstep_interfaces::Legs;
 use capstep_model::robot::{Robot, Side};
 use nalgebra::{Isometry3, Translation3, Vector3};
+
+use crate::{CycleInput, Sim, SimError};
 
 /// Joint angles that stand on the left sole alone: the whole-body CoM over
 /// its centre, the right sole `lift` m above the ground (fixed-point
@@ -27,4 +30,33 @@ pub fn one_leg(lift: f64) -> Legs {
         shift.y -= com.y;
     }
     q
+}
+
+/// Moves the held robot onto its left sole: 1 s to shift the CoM over it,
+/// 1 s to lift the right sole 3 cm, then 2 s held for the contact to settle
+/// (the sole rocks by about 0.1 mm in the contact's compliance, and does not
+/// drift).
+/// Returns the held one-leg pose.
+pub fn onto_left_sole(sim: &mut Sim) -> Result<Legs, SimError> {
+    let (start, over, end) = (sim.standing(), one_leg(0.0), one_leg(0.03));
+    let blend = |a: &Legs, b: &Legs, s: f64| {
+        let s = s.clamp(0.0, 1.0);
+        let s = s * s * (3.0 - 2.0 * s);
+        let (a, b) = (a.to_array(), b.to_array());
+        Legs::from_array(std::array::from_fn(|i| a[i] + s * (b[i] - a[i])))
+    };
+    let cycles = (4.0 / sim.period()).round() as usize;
+    for k in 0..cycles {
+        let t = k as f64 * sim.period();
+        let q = match t {
+            t if t < 1.0 => blend(&start, &over, t),
+            t if t < 2.0 => blend(&over, &end, t - 1.0),
+            _ => end,
+        };
+        sim.step(&CycleInput {
+            q,
+            ..Default::default()
+        })?;
+    }
+    Ok(end)
 }

@@ -436,41 +436,12 @@ fn a_loaded_sole_neither_sinks_nor_slides_nor_turns() {
         control_hz: 200.0,
         ..SimConfig::default()
     });
-    // 1 s to shift the CoM over the left sole, 1 s to lift the right one, 1 s
-    // to settle.
-    let (start, over, end) = (
-        sim.standing(),
-        capstep_simulator::stance::one_leg(0.0),
-        capstep_simulator::stance::one_leg(0.03),
-    );
-    let blend = |a: &capstep_interfaces::Legs, b: &capstep_interfaces::Legs, s: f64| {
-        let s = s.clamp(0.0, 1.0);
-        let s = s * s * (3.0 - 2.0 * s);
-        let (a, b) = (a.to_array(), b.to_array());
-        capstep_interfaces::Legs::from_array(std::array::from_fn(|i| a[i] + s * (b[i] - a[i])))
-    };
-    for k in 0..600 {
-        let t = k as f64 / 200.0;
-        let q = if t < 1.0 {
-            blend(&start, &over, t)
-        } else {
-            blend(&over, &end, t - 1.0)
-        };
-        sim.step(&CycleInput {
-            q,
-            ..Default::default()
-        })
-        .expect("finite");
-    }
+    // Onto the left sole and settled (4 s), then 4 s measured.
+    let end = capstep_simulator::stance::onto_left_sole(&mut sim).expect("finite");
     let held = CycleInput {
         q: end,
         ..Default::default()
     };
-    // 1 s held for the contact to settle (the sole rocks by about 0.1 mm in
-    // the contact's compliance, and does not drift), then 4 s measured.
-    for _ in 0..200 {
-        sim.step(&held).expect("finite");
-    }
     let o0 = sim.observe();
     assert_eq!(o0.truth.contact, [true, false], "on the left foot alone");
     let mut worst = (0.0f64, 0.0f64, 0.0f64);
