@@ -17,6 +17,7 @@ use capstep_interfaces::messages::{MotionState, StepPlan, LAMBDA_LEFT_SUPPORT};
 use serde::{Deserialize, Serialize};
 
 use crate::evaluate::{Evaluation, Footstep};
+use crate::report::nearest_rank;
 
 /// Which cycles count.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -245,14 +246,6 @@ fn nearest_touchdown(steps: &[Footstep], e: &Exchange, window: f64) -> Option<f6
         .map(|s| s.t - e.planned)
         .filter(|d| d.abs() <= window)
         .min_by(|a, b| a.abs().total_cmp(&b.abs()))
-}
-
-/// Nearest-rank percentile of unsorted `x` (not empty).
-fn nearest_rank(x: &[f64], p: f64) -> f64 {
-    let mut v = x.to_vec();
-    v.sort_by(f64::total_cmp);
-    let r = ((p * v.len() as f64).ceil() as usize).clamp(1, v.len());
-    v[r - 1]
 }
 
 /// The mean of the values of `x` (foot, value), and their standard

@@ -43,6 +43,15 @@ impl PushReport {
     }
 }
 
+/// Nearest-rank percentile of unsorted `x` (not empty): the smallest value
+/// with at least a share `p` of the samples at or below it.
+pub fn nearest_rank(x: &[f64], p: f64) -> f64 {
+    let mut v = x.to_vec();
+    v.sort_by(f64::total_cmp);
+    let r = ((p * v.len() as f64).ceil() as usize).clamp(1, v.len());
+    v[r - 1]
+}
+
 /// Latency of the loop, `now − JointTargets.header.stamp_ns` when the targets
 /// arrive, µs.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]

@@ -16,6 +16,7 @@ use std::process::{Command, ExitCode, Stdio};
 use std::time::Instant;
 
 use anyhow::Context;
+use capstep_simulator::report::nearest_rank;
 use capstep_simulator::{sim::default_standing, CycleInput, Sim, SimConfig};
 use serde::{Deserialize, Serialize};
 
@@ -93,10 +94,9 @@ pub struct PhysicsResult {
     pub load_average: Option<f64>,
 }
 
-/// Percentiles of `t` (µs).
-fn cost(mut t: Vec<f64>) -> StepCost {
-    t.sort_by(f64::total_cmp);
-    let q = |p: f64| t[((t.len() - 1) as f64 * p).round() as usize];
+/// Nearest-rank percentiles of `t` (µs), as the simulator's reports take them.
+fn cost(t: Vec<f64>) -> StepCost {
+    let q = |p: f64| nearest_rank(&t, p);
     StepCost {
         p50: q(0.5),
         p90: q(0.9),
@@ -356,7 +356,8 @@ mod tests {
     #[test]
     fn percentiles_of_a_ramp() {
         let c = cost((1..=100).map(f64::from).collect());
-        assert_eq!((c.p50, c.p90, c.p99), (51.0, 90.0, 99.0));
+        // Nearest rank of 1..=100: the p-th value.
+        assert_eq!((c.p50, c.p90, c.p99), (50.0, 90.0, 99.0));
         assert!((c.mean - 50.5).abs() < 1e-12);
     }
 
