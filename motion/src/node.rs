@@ -129,7 +129,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             shadow: Shadow::default(),
             running,
             waiter: rws.waiter(&[&running.state])?,
-            watch: standby::Watch { pid },
+            watch: standby::Watch::new(pid),
             generation: generation.saturating_sub(1),
             fence: args.realtime,
             wait: if args.realtime {
@@ -366,27 +366,33 @@ impl<'a> Motion<'a> {
         // before this process subscribed and will not come again.
         let first_after_restart =
             self.restarted_from.is_some() && self.last_k == self.restarted_from;
-        let plan = if self.open_loop {
-            None
-        } else {
-            let deadline = Instant::now()
-                + if first_after_restart {
-                    Duration::ZERO
-                } else {
-                    self.plan_wait
-                };
-            let (wake, plan) = self.wait_for_plan(k, deadline)?;
-            if wake == Wake::Stop {
-                return Ok(None);
-            }
-            plan
-        };
-        // State[k] precedes StepPlan[k] on the bus: read it after the plan.
-        let measured = if self.open_loop {
-            None
-        } else {
-            self.ports.state.take_cycle(k).unwrap_or(None)
-        };
+        if self.open_loop {
+            return Ok(Some(MotionInput {
+                header: s.header,
+                plan: None,
+                measured: None,
+                v: self.v,
+                foot_force: s.foot_force,
+            }));
+        }
+        let deadline = Instant::now()
+            + if first_after_restart {
+                Duration::ZERO
+            } else {
+                self.plan_wait
+            };
+        let (wake, plan) = self.wait_for_plan(k, deadline)?;
+        if wake == Wake::Stop {
+            return Ok(None);
+        }
+        // StepPlan[k] was made from State[k], so State[k] was sent: wait
+        // for it to land (else the cycle's output would depend on timing).
+        let state = &self.ports.state;
+        let measured = match plan {
+            Some(_) => state.take_cycle_sent(k, deadline),
+            None => state.take_cycle(k),
+        }
+        .unwrap_or(None);
         Ok(Some(MotionInput {
             header: s.header,
             plan,

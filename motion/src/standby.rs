@@ -6,7 +6,8 @@
 //! alive, and a dead one publishes nothing more.
 //!
 //! The process it watches is the one it was started for, and after a hot
-//! swap the successor that sent ACTIVE.
+//! swap the successor that sent ACTIVE; between the ACCEPT and the ACTIVE
+//! it watches both, and only both dead is a death.
 //!
 //! In realtime a process that has not published a cycle by the standby's
 //! deadline and is not runnable (stopped, asleep, blocked: not merely kept
@@ -18,7 +19,9 @@
 
 use std::time::Duration;
 
-use capstep_interfaces::messages::{Handover, HANDOVER_ACTIVE};
+use capstep_interfaces::messages::{
+    Handover, HANDOVER_ABORT, HANDOVER_ACCEPT, HANDOVER_ACTIVE, HANDOVER_READY,
+};
 
 use crate::handover::{process_alive, process_runnable};
 
@@ -34,29 +37,65 @@ pub fn wait(dt: f64, plan_deadline: f64) -> (Duration, Duration) {
     )
 }
 
-/// The process the standby stands in for.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+/// The process the standby stands in for, and during a hot swap its
+/// successor.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct Watch {
     pub pid: u32,
+    /// The last READY: the successor's generation and pid.
+    ready: Option<(u64, u32)>,
+    /// From the watched process's ACCEPT until the successor's ACTIVE or
+    /// the ABORT: the successor, which may publish from then on.
+    pub handing_to: Option<u32>,
 }
 
 impl Watch {
-    /// Follows a hot swap: the successor's ACTIVE names the new process.
+    pub fn new(pid: u32) -> Self {
+        Self {
+            pid,
+            ..Self::default()
+        }
+    }
+
+    /// Follows a hot swap. The successor's ACTIVE names the new process;
+    /// from the ACCEPT on, either process may publish, and the old one
+    /// exits on an ACTIVE that can reach this standby after the
+    /// successor's first outputs are due.
     pub fn follow(&mut self, h: &Handover) {
-        if h.phase == HANDOVER_ACTIVE && h.pid != 0 {
-            self.pid = h.pid;
+        match h.phase {
+            HANDOVER_READY => self.ready = Some((h.generation, h.pid)),
+            HANDOVER_ACCEPT if h.pid == self.pid => {
+                self.handing_to = self
+                    .ready
+                    .filter(|&(g, _)| g == h.generation)
+                    .map(|(_, pid)| pid);
+            }
+            HANDOVER_ACTIVE if h.pid != 0 => {
+                self.pid = h.pid;
+                self.handing_to = None;
+                self.ready = None;
+            }
+            HANDOVER_ABORT => self.handing_to = None,
+            _ => {}
         }
     }
 
     /// True once the watched process is exiting or has exited
-    /// ([`process_alive`]).
+    /// ([`process_alive`]), and so is its successor during a hot swap.
     pub fn dead(&self) -> bool {
-        !process_alive(self.pid)
+        !process_alive(self.pid) && self.handing_to.is_none_or(|s| !process_alive(s))
     }
 
     /// True while the watched process is runnable ([`process_runnable`]).
     pub fn runnable(&self) -> bool {
         process_runnable(self.pid)
+    }
+
+    /// Whether a late cycle may be fenced: not while a hot swap hands over
+    /// (the old process then waits for its successor, and the launcher's
+    /// watchdog does not look either).
+    pub fn may_fence(&self) -> bool {
+        self.handing_to.is_none()
     }
 
     /// Kills the watched process (SIGKILL).
@@ -72,17 +111,58 @@ impl Watch {
 mod tests {
     use super::*;
 
-    #[test]
-    fn a_swap_moves_the_watch_to_the_successor() {
-        let mut w = Watch { pid: 10 };
-        let msg = |phase, pid| Handover {
+    fn msg(phase: u8, generation: u64, pid: u32) -> Handover {
+        Handover {
             phase,
+            generation,
             pid,
             ..Handover::default()
+        }
+    }
+
+    #[test]
+    fn a_swap_moves_the_watch_to_the_successor() {
+        let mut w = Watch::new(10);
+        w.follow(&msg(HANDOVER_READY, 1, 11));
+        assert_eq!((w.pid, w.handing_to), (10, None));
+        w.follow(&msg(HANDOVER_ACCEPT, 1, 10));
+        assert_eq!((w.pid, w.handing_to), (10, Some(11)));
+        assert!(!w.may_fence());
+        w.follow(&msg(HANDOVER_ACTIVE, 1, 11));
+        assert_eq!((w.pid, w.handing_to), (11, None));
+        assert!(w.may_fence());
+    }
+
+    #[test]
+    fn an_abort_or_another_processes_accept_leaves_the_watch() {
+        let mut w = Watch::new(10);
+        w.follow(&msg(HANDOVER_READY, 1, 11));
+        // An ACCEPT by a process this standby does not watch.
+        w.follow(&msg(HANDOVER_ACCEPT, 1, 12));
+        assert_eq!(w.handing_to, None);
+        // An ACCEPT of another generation than the READY's.
+        w.follow(&msg(HANDOVER_ACCEPT, 2, 10));
+        assert_eq!(w.handing_to, None);
+        w.follow(&msg(HANDOVER_ACCEPT, 1, 10));
+        w.follow(&msg(HANDOVER_ABORT, 1, 10));
+        assert_eq!((w.pid, w.handing_to), (10, None));
+    }
+
+    #[test]
+    fn during_a_handover_the_watch_is_dead_only_when_both_are() {
+        let me = std::process::id();
+        // No such process: pid_max is at most 2^22.
+        let gone = 1 << 23;
+        let mut w = Watch::new(gone);
+        assert!(w.dead());
+        w.handing_to = Some(me);
+        assert!(!w.dead());
+        w.handing_to = Some(gone);
+        assert!(w.dead());
+        let w = Watch {
+            handing_to: Some(gone),
+            ..Watch::new(me)
         };
-        w.follow(&msg(capstep_interfaces::messages::HANDOVER_READY, 11));
-        assert_eq!(w.pid, 10);
-        w.follow(&msg(HANDOVER_ACTIVE, 11));
-        assert_eq!(w.pid, 11);
+        assert!(!w.dead());
     }
 }

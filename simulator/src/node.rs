@@ -32,6 +32,11 @@ use crate::schedule::Schedule;
 use crate::sim::default_standing;
 use crate::{CycleInput, Observation, Sim, SimConfig, SimError};
 
+/// Lockstep: longest wait for a State[k] or StepPlan[k] still being
+/// delivered when JointTargets[k] arrived (a preempted publisher; it is
+/// missing for good when its layer is stalled).
+const GRADE_WAIT: Duration = Duration::from_millis(20);
+
 /// Flags of `capstep node simulator`.
 #[derive(Debug, Clone, clap::Args)]
 pub struct Args {
@@ -620,13 +625,23 @@ impl Driver<'_, '_> {
 
     /// Grades cycle k's estimate and gait against the truth `obs`.
     fn grade(&mut self, obs: &Observation, v: [f64; 3], k: u64, t: f64, period: f64) {
-        // State[k] came before JointTargets[k] (or not at all).
-        let st = self.ports.state.take_cycle(k).ok().flatten();
+        // State[k] and StepPlan[k] came before JointTargets[k] (or not at
+        // all). In lockstep, wait a little for one still being delivered
+        // (Subscriber::take_cycle_sent), so that the report does not depend
+        // on timing; in realtime the next cycle cannot wait.
+        let until = Instant::now()
+            + if self.timing.realtime {
+                Duration::ZERO
+            } else {
+                GRADE_WAIT
+            };
+        let st = self.ports.state.take_cycle_sent(k, until).ok().flatten();
         let since = self.tally.last_push_at.map(|p| t - p);
         self.tally
             .estimate
             .observe(&obs.truth, st.as_ref(), since, period);
-        let plan = self.ports.plan.take_cycle(k).ok().flatten();
+        let plan = self.ports.plan.take_cycle_sent(k, until).ok().flatten();
+        // MotionState[k] was published before JointTargets[k].
         let motion = self.ports.motion.take_cycle(k).ok().flatten();
         self.tally
             .gait

@@ -4,6 +4,7 @@
 
 use core::cell::Cell;
 use core::fmt;
+use std::time::Instant;
 
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
@@ -293,6 +294,27 @@ impl<T: Message> Subscriber<T> {
             }
         }
         Ok(None)
+    }
+
+    /// The message of cycle `k` when it is known to have been sent, because a
+    /// message made from it has arrived (StepPlan[k] from State[k]). iceoryx2
+    /// delivers a sample to its subscribers one after another, so a
+    /// preempted publisher can leave this subscriber without it while
+    /// another has already answered. Polls until it lands, `deadline` passes
+    /// or the topic has no publisher.
+    pub fn take_cycle_sent(&self, k: u64, deadline: Instant) -> Result<Option<T>, BusError>
+    where
+        T: HasHeader,
+    {
+        loop {
+            if let Some(m) = self.take_cycle(k)? {
+                return Ok(Some(m));
+            }
+            if Instant::now() >= deadline || self.publisher_count() == 0 {
+                return Ok(None);
+            }
+            std::thread::yield_now();
+        }
     }
 
     /// Publishers currently connected to the topic (in any process).

@@ -170,3 +170,35 @@ fn a_late_subscriber_gets_the_last_sample_from_the_history() {
     assert_eq!(late.try_recv().unwrap().unwrap().header.k, 9);
     assert_eq!(late.try_recv().unwrap(), None);
 }
+
+#[test]
+fn take_cycle_sent_waits_for_a_message_still_on_its_way() {
+    let name = format!("unit-{}-sent", std::process::id());
+    let bus = bus("sent");
+    let sub = bus.polled_subscriber::<Sensors>().unwrap();
+    // Without a publisher nothing can be on its way: at once.
+    let t0 = Instant::now();
+    let far = t0 + Duration::from_secs(5);
+    assert_eq!(sub.take_cycle_sent(1, far).unwrap(), None);
+    assert!(t0.elapsed() < Duration::from_secs(1));
+    let (connected, done) = (std::sync::Barrier::new(2), std::sync::Barrier::new(2));
+    std::thread::scope(|s| {
+        s.spawn(|| {
+            let bus = Bus::open(&InstanceName::new(&name).unwrap(), "test").unwrap();
+            let publisher = bus.publisher::<Sensors>().unwrap();
+            connected.wait();
+            // Delivered 20 ms late, as by a preempted publisher.
+            std::thread::sleep(Duration::from_millis(20));
+            publisher.publish(&sensors(1)).unwrap();
+            done.wait();
+        });
+        connected.wait();
+        assert_eq!(sub.take_cycle_sent(1, far).unwrap().unwrap().header.k, 1);
+        // A cycle that is never sent: until the deadline.
+        let t0 = Instant::now();
+        let soon = t0 + Duration::from_millis(30);
+        assert_eq!(sub.take_cycle_sent(2, soon).unwrap(), None);
+        assert!(t0.elapsed() >= Duration::from_millis(30));
+        done.wait();
+    });
+}

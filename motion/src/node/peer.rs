@@ -85,6 +85,7 @@ impl StandingBy<'_> {
             }
             let now = Instant::now();
             if self.fence
+                && self.watch.may_fence()
                 && fenced.is_none()
                 && now >= expected
                 && jt.is_none()
