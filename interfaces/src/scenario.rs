@@ -144,13 +144,7 @@ impl Scenario {
 
     /// Reads and parses a scenario file. Errors name `path` as given.
     pub fn load(path: &Path) -> Result<Self, ConfigError> {
-        let file = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| ConfigError {
-            file: file.clone(),
-            line: 0,
-            key: String::new(),
-            message: format!("cannot read scenario: {e}"),
-        })?;
+        let (file, text) = crate::config::read_file(path, "scenario")?;
         Self::parse(&file, &text)
     }
 

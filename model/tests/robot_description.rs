@@ -132,8 +132,12 @@ fn file_loading_and_clear_errors() {
     }
     let cases = [
         (
-            DEFAULT_URDF.replacen("name=\"left_knee\"", "name=\"left_kne\"", 1),
-            "left_knee",
+            DEFAULT_URDF.replacen(
+                "<joint name=\"left_knee\" type=\"revolute\">",
+                "<joint name=\"left_knee\" type=\"fixed\">",
+                1,
+            ),
+            "left_hip_yaw",
         ),
         (
             DEFAULT_URDF.replacen("<mass value=\"7.7\"/>", "<mass value=\"-1\"/>", 1),

@@ -52,6 +52,21 @@ impl fmt::Display for ConfigError {
 
 impl std::error::Error for ConfigError {}
 
+/// The text of the config file at `path` and its name as given, for
+/// [`TomlDoc::parse`]; `what` names the kind of file in the error.
+pub fn read_file(path: &std::path::Path, what: &str) -> Result<(String, String), ConfigError> {
+    let file = path.display().to_string();
+    match std::fs::read_to_string(path) {
+        Ok(text) => Ok((file, text)),
+        Err(e) => Err(ConfigError {
+            file,
+            line: 0,
+            key: String::new(),
+            message: format!("cannot read {what}: {e}"),
+        }),
+    }
+}
+
 /// A layer's parameters from its node's `--params-json` (the launch file's
 /// table, which the launcher validated with file, line and key), or the
 /// layer's defaults without one.

@@ -2,7 +2,7 @@
 
 use nalgebra::{Isometry3, Matrix3, Unit, Vector3};
 
-use super::{Side, TRUNK_LINK};
+use super::Side;
 use capstep_interfaces::messages::{LegJoints, Legs};
 
 /// Standing pose of one leg, rad: slightly bent knees (hip pitch -0.3, knee
@@ -74,8 +74,12 @@ pub struct Leg {
     pub side: Side,
     pub joints: [JointInfo; 6],
     pub links: [LinkInfo; 6],
-    /// Hip joint centre (intersection of the three hip axes) in B, m.
+    /// Hip joint centre (intersection of the three hip axes) in B, m; the
+    /// hip pitch joint's position when the axes do not meet.
     pub hip: Vector3<f64>,
+    /// Whether the three hip axes meet in one point (the closed-form IK is
+    /// then exact; else it is refined against FK).
+    pub spherical_hip: bool,
     /// Thigh length, hip joint centre to knee axis, m.
     pub thigh: f64,
     /// Shank length, knee axis to ankle joint centre, m.
@@ -175,7 +179,7 @@ impl Robot {
 
     /// Name of the root link (frame B).
     pub fn trunk_name(&self) -> &str {
-        TRUNK_LINK
+        &self.trunk.name
     }
 
     /// The sole of each foot (both feet are checked to be equal).

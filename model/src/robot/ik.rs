@@ -7,8 +7,12 @@
 //! pitch by its direction; the hip's yaw-roll-pitch rotation
 //! `Rz(q₁) Rx(q₂) Ry(q₃) = R_foot Rx(-q₆) Ry(-(q₄ + q₅))` then follows. Within
 //! the joint limits the solution is unique (knee ≥ 0, |rolls| < π/2).
+//!
+//! Hip axes that do not meet (small offsets, as on many robots) make the
+//! closed form that of a nearby leg; Newton's method on FK then refines it
+//! to [`REFINED_EXACT`].
 
-use nalgebra::{Isometry3, Rotation3, Vector3};
+use nalgebra::{Isometry3, Matrix6, Rotation3, Vector3, Vector6};
 
 use super::description::{Leg, Robot};
 use super::Side;
@@ -34,6 +38,9 @@ pub enum Unreachable {
     TooFar { distance: f64, max: f64 },
     /// The ankle is closer to the hip than the knee limit allows (m).
     TooClose { distance: f64, min: f64 },
+    /// The refinement for offset hip axes did not converge (residual, m
+    /// and rad).
+    NotConverged { residual: f64 },
     /// A joint would have to leave its limits (rad).
     JointLimit {
         joint: &'static str,
@@ -51,6 +58,12 @@ impl std::fmt::Display for Unreachable {
             }
             Unreachable::TooClose { distance, min } => {
                 write!(f, "hip-ankle distance {distance:.4} m < minimum {min:.4} m")
+            }
+            Unreachable::NotConverged { residual } => {
+                write!(
+                    f,
+                    "the offset-hip refinement left a residual of {residual:.2e}"
+                )
             }
             Unreachable::JointLimit {
                 joint,
@@ -170,6 +183,64 @@ impl Solver<'_> {
     }
 }
 
+/// Newton steps of the offset-hip refinement, at most.
+const REFINE_STEPS: usize = 20;
+/// Pose error at which the refinement stops, m and rad.
+const REFINE_TOL: f64 = 1e-12;
+/// Largest pose error of a refined solution, m and rad.
+pub const REFINED_EXACT: f64 = 1e-9;
+
+impl Robot {
+    /// Newton's method on the leg's FK from `q0` (the closed form for hip
+    /// axes taken to meet at the hip pitch joint), for hip axes that do not
+    /// meet: the geometric Jacobian of the sole, column i = (aᵢ × (p − oᵢ), aᵢ).
+    fn refine(
+        &self,
+        side: Side,
+        sole: &Isometry3<f64>,
+        q0: &LegJoints,
+    ) -> Result<LegJoints, Unreachable> {
+        let leg = self.leg(side);
+        let mut q = q0.to_array();
+        let mut residual = f64::INFINITY;
+        for _ in 0..=REFINE_STEPS {
+            let fk = self.leg_fk(side, &LegJoints::from_array(q));
+            let p = fk.sole.translation.vector;
+            let ep = sole.translation.vector - p;
+            let er = (sole.rotation * fk.sole.rotation.inverse()).scaled_axis();
+            let e = Vector6::new(ep.x, ep.y, ep.z, er.x, er.y, er.z);
+            residual = e.amax();
+            if residual < REFINE_TOL {
+                break;
+            }
+            let mut jac = Matrix6::zeros();
+            for (i, frame) in fk.links.iter().enumerate() {
+                let a = frame.rotation * leg.joints[i].axis.into_inner();
+                let v = a.cross(&(p - frame.translation.vector));
+                jac.set_column(i, &Vector6::new(v.x, v.y, v.z, a.x, a.y, a.z));
+            }
+            let Some(dq) = jac.lu().solve(&e) else { break };
+            for (qi, d) in q.iter_mut().zip(dq.iter()) {
+                *qi = wrap(*qi + d);
+            }
+        }
+        if residual > REFINED_EXACT {
+            return Err(Unreachable::NotConverged { residual });
+        }
+        for (i, (a, j)) in q.iter().zip(leg.joints.iter()).enumerate() {
+            if !j.limit.contains(*a, LIMIT_TOL) {
+                return Err(Unreachable::JointLimit {
+                    joint: LegJoints::NAMES[i],
+                    angle: *a,
+                    lower: j.limit.lower,
+                    upper: j.limit.upper,
+                });
+            }
+        }
+        Ok(LegJoints::from_array(q))
+    }
+}
+
 fn finite(p: &Isometry3<f64>) -> bool {
     p.translation.vector.iter().all(|v| v.is_finite())
         && p.rotation.coords.iter().all(|v| v.is_finite())
@@ -187,7 +258,21 @@ impl Robot {
             clamp: false,
             clamped: false,
         };
-        s.solve(sole)
+        let exact = s.solve(sole);
+        if s.leg.spherical_hip {
+            return exact.map_err(|cause| IkError::Unreachable { side, cause });
+        }
+        // Offset hips: refine the closed form of the nearby leg, which may
+        // leave the limits where the true solution does not.
+        let seed = match exact {
+            Ok(q) => Ok(q),
+            Err(cause @ Unreachable::JointLimit { .. }) => {
+                s.clamp = true;
+                s.solve(sole).map_err(|_| cause)
+            }
+            Err(cause) => Err(cause),
+        };
+        seed.and_then(|q| self.refine(side, sole, &q))
             .map_err(|cause| IkError::Unreachable { side, cause })
     }
 
@@ -204,9 +289,14 @@ impl Robot {
             clamped: false,
         };
         match s.solve(sole) {
-            Ok(q) => Ok(ClampedIk {
+            Ok(q) if s.leg.spherical_hip || s.clamped => Ok(ClampedIk {
                 q,
                 clamped: s.clamped,
+            }),
+            // Offset hips: the refined solution, else the closed form's.
+            Ok(q) => Ok(match self.refine(side, sole, &q) {
+                Ok(q) => ClampedIk { q, clamped: false },
+                Err(_) => ClampedIk { q, clamped: true },
             }),
             Err(cause) => Err(IkError::Unreachable { side, cause }),
         }

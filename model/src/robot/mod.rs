@@ -21,16 +21,19 @@
 //! `hip_yaw > 0` turns the leg to the left. A mirror-symmetric pose has equal
 //! pitch and knee angles and opposite yaw and roll angles on the two legs.
 
+mod config;
 mod description;
 mod dynamics;
 mod fk;
 mod ik;
+pub mod profile;
 mod urdf;
 
+pub use config::{FootBox, RobotConfig};
 pub use description::{FootGeometry, JointInfo, JointLimit, Leg, LinkInfo, Robot, STANDING_LEG};
 pub use dynamics::single_support_torques;
 pub use fk::{Fk, LegFk};
-pub use ik::{ClampedIk, IkError, Unreachable, LIMIT_TOL};
+pub use ik::{ClampedIk, IkError, Unreachable, LIMIT_TOL, REFINED_EXACT};
 pub use urdf::RobotError;
 
 use capstep_interfaces::messages::{LegJoints, Legs};
@@ -38,11 +41,13 @@ use capstep_interfaces::messages::{LegJoints, Legs};
 /// The robot description shipped with capstep (`model/robot.urdf`).
 pub const DEFAULT_URDF: &str = include_str!("../../robot.urdf");
 
-/// Name of the trunk link, the root of the kinematic tree (frame B).
+/// Name of the builtin robot's trunk link, the root of its kinematic tree
+/// (frame B). Other robots' names are whatever their URDF says.
 pub const TRUNK_LINK: &str = "trunk";
 
-/// The six links of a leg moved by the six joints, in [`LegJoints::NAMES`]
-/// order (link `i` is the child of joint `i`), without the side prefix.
+/// The six links of the builtin robot's legs moved by the six joints, in
+/// [`LegJoints::NAMES`] order (link `i` is the child of joint `i`), without
+/// the side prefix.
 pub const LEG_LINKS: [&str; 6] = [
     "hip_yaw_link",
     "hip_roll_link",

@@ -1,19 +1,28 @@
 //! Reading and checking a URDF into a [`Robot`].
 //!
-//! The analytic kinematics needs a particular structure, so a file is
-//! accepted only if it has it: the trunk as root, per leg the six revolute
-//! joints `<side>_hip_yaw … <side>_ankle_roll` with axes z, x, y, y, y, x, no
-//! rotated joint origins, the three hip axes through one point, the knee
-//! straight below the hip and the ankle straight below the knee, the two ankle
-//! axes through one point, and a box collision shape on each foot.
+//! The legs are found by their axis sequence, whatever the names
+//! ([`tree::Tree::find_legs`]), or named by a robot config. The kinematics
+//! needs a particular structure, so a file is accepted only if it has it:
+//! one root link (the trunk, its origin midway between the hip yaw joints),
+//! per leg six revolute (or continuous) joints with axes z, x, y, y, y, x and
+//! no rotated origins, the knee straight below the hip pitch joint and the
+//! ankle straight below the knee, the two ankle axes through one point, and a
+//! box on each foot. The hip axes may be offset from each other (the IK then
+//! refines its closed form against FK). Links fixed to another are merged into
+//! it; a massless one fixed to the foot is its sole frame, and must lie on the
+//! sole. Any other moving joint is refused.
 
 use std::path::{Path, PathBuf};
 
 use nalgebra::{Isometry3, Matrix3, Translation3, Unit, UnitQuaternion, Vector3};
 
+use super::config::RobotConfig;
 use super::description::{FootGeometry, JointInfo, JointLimit, Leg, LinkInfo, Robot, STANDING_LEG};
-use super::{Side, DEFAULT_URDF, LEG_LINKS, TRUNK_LINK};
-use capstep_interfaces::messages::LegJoints;
+use super::{Side, DEFAULT_URDF};
+
+mod tree;
+
+use tree::Tree;
 
 /// Why a robot description was rejected.
 #[derive(Debug, thiserror::Error)]
@@ -29,17 +38,11 @@ pub enum RobotError {
     Invalid { origin: String, what: String },
 }
 
-/// Axes the analytic IK assumes, in joint order.
-const AXES: [[f64; 3]; 6] = [
-    [0.0, 0.0, 1.0],
-    [1.0, 0.0, 0.0],
-    [0.0, 1.0, 0.0],
-    [0.0, 1.0, 0.0],
-    [0.0, 1.0, 0.0],
-    [1.0, 0.0, 0.0],
-];
 /// Tolerance on the structural checks (axes, zero offsets, equal feet), m or rad.
 const EPS: f64 = 1e-9;
+/// Largest distance of a sole frame link from the foot box's bottom face
+/// centre, m.
+const SOLE_TOL: f64 = 1e-3;
 
 impl Robot {
     /// The robot shipped with capstep, [`super::DEFAULT_URDF`].
@@ -55,16 +58,33 @@ impl Robot {
 
     /// Reads and checks the URDF file at `path`.
     pub fn from_urdf_file(path: impl AsRef<Path>) -> Result<Robot, RobotError> {
+        Robot::from_urdf_file_with(path, &RobotConfig::default())
+    }
+
+    /// Reads and checks the URDF file at `path`, completed by a robot config.
+    pub fn from_urdf_file_with(
+        path: impl AsRef<Path>,
+        config: &RobotConfig,
+    ) -> Result<Robot, RobotError> {
         let path = path.as_ref();
         let text = std::fs::read_to_string(path).map_err(|source| RobotError::Io {
             path: path.to_owned(),
             source,
         })?;
-        Robot::from_urdf_str(&text, &path.display().to_string())
+        Robot::from_urdf_str_with(&text, &path.display().to_string(), config)
     }
 
     /// Parses and checks URDF text; `origin` names it in error messages.
     pub fn from_urdf_str(text: &str, origin: &str) -> Result<Robot, RobotError> {
+        Robot::from_urdf_str_with(text, origin, &RobotConfig::default())
+    }
+
+    /// Parses and checks URDF text completed by a robot config.
+    pub fn from_urdf_str_with(
+        text: &str,
+        origin: &str,
+        config: &RobotConfig,
+    ) -> Result<Robot, RobotError> {
         let urdf = urdf_rs::read_from_string(text).map_err(|e| RobotError::Parse {
             origin: origin.to_owned(),
             message: e.to_string(),
@@ -73,52 +93,59 @@ impl Robot {
             origin: origin.to_owned(),
             what,
         };
-        build(&urdf).map_err(bad)
+        build(&urdf, config).map_err(bad)
     }
 }
 
-fn build(urdf: &urdf_rs::Robot) -> Result<Robot, String> {
-    let mut known = vec![TRUNK_LINK.to_owned()];
-    for side in Side::BOTH {
-        known.extend(LEG_LINKS.iter().map(|l| format!("{}{l}", side.prefix())));
-    }
-    if let Some(l) = urdf.links.iter().find(|l| !known.contains(&l.name)) {
+fn build(urdf: &urdf_rs::Robot, config: &RobotConfig) -> Result<Robot, String> {
+    let tree = Tree::new(urdf)?;
+    let chains = match &config.legs {
+        Some(named) => vec![tree.named_leg(&named[0])?, tree.named_leg(&named[1])?],
+        None => tree.find_legs()?,
+    };
+    if let Some(j) = urdf
+        .joints
+        .iter()
+        .find(|j| tree::movable(j) && !chains.iter().flatten().any(|n| *n == j.name))
+    {
         return Err(format!(
-            "unexpected link `{}`: the model knows only `trunk` and the six links of each leg ({})",
-            l.name,
-            LEG_LINKS.join(", ")
-        ));
-    }
-    if let Some(j) = urdf.joints.iter().find(|j| j.child.link == TRUNK_LINK) {
-        return Err(format!(
-            "joint `{}` has the trunk as child: the trunk must be the root",
+            "joint `{}` moves but is not one of a leg's six: capstep drives the legs only \
+             (make it fixed)",
             j.name
         ));
     }
-    let trunk = link_info(urdf, TRUNK_LINK)?;
-    let left = leg(urdf, Side::Left)?;
-    let right = leg(urdf, Side::Right)?;
-    if urdf.joints.len() != 12 {
-        return Err(format!(
-            "expected the 12 leg joints, found {} joints",
-            urdf.joints.len()
-        ));
+    let trunk = link_info(&tree, tree.root)?;
+    let mut legs = Vec::with_capacity(2);
+    for chain in &chains {
+        legs.push(leg(&tree, chain, config)?);
     }
+    let (mut a, mut b) = (legs.remove(0), legs.remove(0));
+    if a.hip.y < b.hip.y {
+        std::mem::swap(&mut a, &mut b);
+    }
+    a.side = Side::Left;
+    b.side = Side::Right;
+    let (left, right) = (a, b);
     if left.hip.y <= 0.0 || right.hip.y >= 0.0 {
-        return Err("the left hip must be at y > 0 and the right hip at y < 0 of the trunk".into());
+        return Err(
+            "one hip must be at y > 0 (left) and the other at y < 0 (right) of the trunk".into(),
+        );
     }
-    if (left.hip + right.hip).norm() > EPS {
+    let yaw = |l: &Leg| l.joints[0].origin.translation.vector;
+    if (yaw(&left) + yaw(&right)).norm() > EPS {
         return Err(format!(
-            "the trunk origin must be the midpoint between the hip joints (left hip {:?}, right hip {:?})",
-            left.hip.as_slice(),
-            right.hip.as_slice()
+            "the trunk origin must be the midpoint between the hip yaw joints `{}` {:?} and `{}` {:?}",
+            left.joints[0].name,
+            yaw(&left).as_slice(),
+            right.joints[0].name,
+            yaw(&right).as_slice()
         ));
     }
     if (left.thigh - right.thigh).abs() > EPS || (left.shank - right.shank).abs() > EPS {
         return Err("both legs must have the same thigh and shank lengths".into());
     }
-    let foot = foot_geometry(urdf, Side::Left)?;
-    let foot_r = foot_geometry(urdf, Side::Right)?;
+    let foot = foot_geometry(&tree, &left, config)?;
+    let foot_r = foot_geometry(&tree, &right, config)?;
     let same = (foot.length - foot_r.length).abs() < EPS
         && (foot.width - foot_r.width).abs() < EPS
         && (foot.thickness - foot_r.thickness).abs() < EPS
@@ -126,6 +153,9 @@ fn build(urdf: &urdf_rs::Robot) -> Result<Robot, String> {
     if !same {
         return Err("both feet must have the same box and sole offset".into());
     }
+    let (mut left, mut right) = (left, right);
+    left.sole = foot.sole_offset;
+    right.sole = foot_r.sole_offset;
     let robot = Robot {
         name: urdf.name.clone(),
         trunk,
@@ -142,20 +172,11 @@ fn build(urdf: &urdf_rs::Robot) -> Result<Robot, String> {
     Ok(robot)
 }
 
-fn find_link<'a>(urdf: &'a urdf_rs::Robot, name: &str) -> Result<&'a urdf_rs::Link, String> {
-    let mut it = urdf.links.iter().filter(|l| l.name == name);
-    match (it.next(), it.next()) {
-        (Some(l), None) => Ok(l),
-        (None, _) => Err(format!("missing link `{name}`")),
-        (Some(_), Some(_)) => Err(format!("link `{name}` is defined twice")),
-    }
-}
-
 fn finite3(v: &urdf_rs::Vec3) -> bool {
     v.0.iter().all(|x| x.is_finite())
 }
 
-fn pose(p: &urdf_rs::Pose, what: &str) -> Result<Isometry3<f64>, String> {
+pub(super) fn pose(p: &urdf_rs::Pose, what: &str) -> Result<Isometry3<f64>, String> {
     if !finite3(&p.xyz) || !finite3(&p.rpy) {
         return Err(format!("{what}: origin is not finite"));
     }
@@ -166,11 +187,17 @@ fn pose(p: &urdf_rs::Pose, what: &str) -> Result<Isometry3<f64>, String> {
     ))
 }
 
-fn link_info(urdf: &urdf_rs::Robot, name: &str) -> Result<LinkInfo, String> {
-    let l = find_link(urdf, name)?;
+/// Mass, CoM and inertia about the CoM of one rigid body, in a link's frame.
+type Body = (f64, Vector3<f64>, Matrix3<f64>);
+
+/// A link's own mass properties: `None` for a massless one (a frame).
+fn own_inertial(l: &urdf_rs::Link) -> Result<Option<Body>, String> {
     let i = &l.inertial;
-    let what = format!("link `{name}` <inertial>");
+    let what = format!("link `{}` <inertial>", l.name);
     let m = i.mass.value;
+    if m == 0.0 {
+        return Ok(None);
+    }
     if !(m.is_finite() && m > 0.0) {
         return Err(format!("{what}: mass must be positive, found {m}"));
     }
@@ -183,76 +210,99 @@ fn link_info(urdf: &urdf_rs::Robot, name: &str) -> Result<LinkInfo, String> {
         return Err(format!("{what}: inertia must be positive definite"));
     }
     let rot = o.rotation.to_rotation_matrix();
+    Ok(Some((
+        m,
+        o.translation.vector,
+        rot.matrix() * tensor * rot.matrix().transpose(),
+    )))
+}
+
+/// The mass properties of link `name` with everything fixed to it (merged
+/// by the parallel-axis theorem), in its frame.
+fn link_info(tree: &Tree, name: &str) -> Result<LinkInfo, String> {
+    let l = tree.links[name];
+    let mut bodies: Vec<Body> = own_inertial(l)?.into_iter().collect();
+    for (d, p) in tree.fixed_descendants(name)? {
+        if let Some((m, c, i)) = own_inertial(d)? {
+            let r = p.rotation.to_rotation_matrix();
+            bodies.push((
+                m,
+                p.transform_point(&c.into()).coords,
+                r.matrix() * i * r.matrix().transpose(),
+            ));
+        }
+    }
+    let (mass, com, inertia) = match bodies.as_slice() {
+        [] => {
+            return Err(format!(
+                "link `{name}` <inertial>: mass must be positive, found 0"
+            ))
+        }
+        // One body: its numbers as written.
+        [(m, c, i)] => (*m, *c, *i),
+        many => {
+            let mass: f64 = many.iter().map(|b| b.0).sum();
+            let com = many.iter().map(|b| b.1 * b.0).sum::<Vector3<f64>>() / mass;
+            let inertia = many
+                .iter()
+                .map(|(m, c, i)| {
+                    let d = c - com;
+                    i + (Matrix3::identity() * d.norm_squared() - d * d.transpose()) * *m
+                })
+                .sum();
+            (mass, com, inertia)
+        }
+    };
     Ok(LinkInfo {
         name: name.to_owned(),
-        mass: m,
-        com: o.translation.vector,
-        inertia: rot.matrix() * tensor * rot.matrix().transpose(),
+        mass,
+        com,
+        inertia,
     })
 }
 
-fn leg(urdf: &urdf_rs::Robot, side: Side) -> Result<Leg, String> {
-    let p = side.prefix();
+/// The leg of the six joints `names`, hip yaw to ankle roll; its side is
+/// set by the caller from the hip's y.
+fn leg(tree: &Tree, names: &[&str; 6], config: &RobotConfig) -> Result<Leg, String> {
     let mut joints = Vec::with_capacity(6);
     let mut links = Vec::with_capacity(6);
-    let mut parent = TRUNK_LINK.to_owned();
-    for (i, jn) in LegJoints::NAMES.iter().enumerate() {
-        let name = format!("{p}{jn}");
-        let child = format!("{p}{}", LEG_LINKS[i]);
-        let mut it = urdf.joints.iter().filter(|j| j.name == name);
-        let j = match (it.next(), it.next()) {
-            (Some(j), None) => j,
-            (None, _) => return Err(format!("missing joint `{name}`")),
-            (Some(_), Some(_)) => return Err(format!("joint `{name}` is defined twice")),
-        };
-        if j.joint_type != urdf_rs::JointType::Revolute {
-            return Err(format!(
-                "joint `{name}` must be revolute, found {:?}",
-                j.joint_type
-            ));
-        }
-        if j.parent.link != parent || j.child.link != child {
-            return Err(format!(
-                "joint `{name}` must connect `{parent}` to `{child}`, found `{}` to `{}`",
-                j.parent.link, j.child.link
-            ));
-        }
+    for (i, name) in names.iter().enumerate() {
+        let j = tree.joints[name];
         let origin = pose(&j.origin, &format!("joint `{name}`"))?;
         if origin.rotation.angle() > EPS {
             return Err(format!("joint `{name}`: origin rpy must be 0 0 0"));
         }
         let axis = Vector3::from(j.axis.xyz.0);
-        if (axis - Vector3::from(AXES[i])).norm() > EPS {
-            return Err(format!(
-                "joint `{name}`: axis must be {:?}, found {:?}",
-                AXES[i], j.axis.xyz.0
-            ));
-        }
-        let lim = &j.limit;
-        let limit = JointLimit {
-            lower: lim.lower,
-            upper: lim.upper,
-            effort: lim.effort,
-            velocity: lim.velocity,
+        let limit = match (config.limits.get(*name), j.joint_type.clone()) {
+            (Some(l), _) => *l,
+            (None, urdf_rs::JointType::Continuous) => {
+                return Err(format!(
+                    "joint `{name}` is continuous: give its limits in the robot config \
+                     ([limits.{name}] lower, upper, effort, velocity)"
+                ))
+            }
+            (None, _) => JointLimit {
+                lower: j.limit.lower,
+                upper: j.limit.upper,
+                effort: j.limit.effort,
+                velocity: j.limit.velocity,
+            },
         };
-        check_limit(&name, i, &limit)?;
+        check_limit(name, i, &limit)?;
         joints.push(JointInfo {
-            name,
+            name: (*name).to_owned(),
             origin,
             axis: Unit::new_normalize(axis),
             limit,
         });
-        links.push(link_info(urdf, &child)?);
-        parent = child;
+        links.push(link_info(tree, &j.child.link)?);
     }
     let t = |i: usize| joints[i].origin.translation.vector;
-    for i in [1, 2, 5] {
-        if t(i).norm() > EPS {
-            return Err(format!(
-                "joint `{}` must have a zero origin offset (intersecting hip / ankle axes)",
-                joints[i].name
-            ));
-        }
+    if t(5).norm() > EPS {
+        return Err(format!(
+            "joint `{}` must have a zero origin offset (intersecting ankle axes)",
+            joints[5].name
+        ));
     }
     for i in [3, 4] {
         let v = t(i);
@@ -263,19 +313,21 @@ fn leg(urdf: &urdf_rs::Robot, side: Side) -> Result<Leg, String> {
             ));
         }
     }
-    let hip = t(0);
+    // The hip pitch joint: the hip centre when the three hip axes meet.
+    let hip = t(0) + t(1) + t(2);
+    let spherical_hip = t(1).norm() <= EPS && t(2).norm() <= EPS;
     let (thigh, shank) = (-t(3).z, -t(4).z);
-    let sole = foot_geometry(urdf, side)?.sole_offset;
     let joints: [JointInfo; 6] = joints.try_into().map_err(|_| "six joints".to_string())?;
     let links: [LinkInfo; 6] = links.try_into().map_err(|_| "six links".to_string())?;
     Ok(Leg {
-        side,
+        side: Side::Left,
         joints,
         links,
         hip,
+        spherical_hip,
         thigh,
         shank,
-        sole,
+        sole: Vector3::zeros(),
     })
 }
 
@@ -308,19 +360,40 @@ fn check_limit(name: &str, i: usize, l: &JointLimit) -> Result<(), String> {
     Ok(())
 }
 
-fn foot_geometry(urdf: &urdf_rs::Robot, side: Side) -> Result<FootGeometry, String> {
-    let name = format!("{}foot", side.prefix());
-    let l = find_link(urdf, &name)?;
-    let c = match l.collision.as_slice() {
-        [c] => c,
-        _ => return Err(format!("link `{name}` needs exactly one <collision> box")),
-    };
-    let size = match &c.geometry {
-        urdf_rs::Geometry::Box { size } => size.0,
-        g => {
-            return Err(format!(
-                "link `{name}`: the collision must be a box, found {g:?}"
-            ))
+/// The sole of a leg's foot link: its collision box (or the robot config's
+/// `[foot]`), the sole centre at the box's bottom face, and a sole frame
+/// link fixed to the foot, if there is one, on that face.
+fn foot_geometry(tree: &Tree, leg: &Leg, config: &RobotConfig) -> Result<FootGeometry, String> {
+    let name = leg.links[5].name.as_str();
+    let (size, centre) = match &config.foot {
+        Some(f) => (f.size, Vector3::from(f.centre)),
+        None => {
+            let l = tree.links[name];
+            let c = match l.collision.as_slice() {
+                [c] => c,
+                _ => {
+                    return Err(format!(
+                        "link `{name}` (the foot) needs exactly one <collision> box, \
+                         or a [foot] size in the robot config"
+                    ))
+                }
+            };
+            let size = match &c.geometry {
+                urdf_rs::Geometry::Box { size } => size.0,
+                g => {
+                    return Err(format!(
+                        "link `{name}` (the foot): the collision must be a box, found {g:?} \
+                         (or give a [foot] size in the robot config)"
+                    ))
+                }
+            };
+            let o = pose(&c.origin, &format!("link `{name}` <collision>"))?;
+            if o.rotation.angle() > EPS {
+                return Err(format!(
+                    "link `{name}` <collision>: origin rpy must be 0 0 0"
+                ));
+            }
+            (size, o.translation.vector)
         }
     };
     if !size.iter().all(|s| s.is_finite() && *s > 0.0) {
@@ -328,17 +401,34 @@ fn foot_geometry(urdf: &urdf_rs::Robot, side: Side) -> Result<FootGeometry, Stri
             "link `{name}`: box size must be positive, found {size:?}"
         ));
     }
-    let o = pose(&c.origin, &format!("link `{name}` <collision>"))?;
-    if o.rotation.angle() > EPS {
-        return Err(format!(
-            "link `{name}` <collision>: origin rpy must be 0 0 0"
-        ));
+    let sole_offset = centre - Vector3::new(0.0, 0.0, size[2] / 2.0);
+    // A massless frame fixed to the foot and named as a sole, or the only
+    // massless frame fixed to it: it must lie on the sole.
+    let frames: Vec<_> = tree
+        .fixed_descendants(name)?
+        .into_iter()
+        .filter(|(l, _)| l.inertial.mass.value == 0.0 && l.collision.is_empty())
+        .collect();
+    let sole_frame = match frames.as_slice() {
+        [one] => Some(one),
+        many => many.iter().find(|(l, _)| l.name.contains("sole")),
+    };
+    if let Some((l, p)) = sole_frame {
+        let d = p.translation.vector - sole_offset;
+        if d.norm() > SOLE_TOL || p.rotation.angle() > EPS {
+            return Err(format!(
+                "link `{}` (the sole frame of `{name}`) must be at the centre of the foot box's \
+                 bottom face {:?} with rpy 0 0 0, found {:?}",
+                l.name,
+                sole_offset.as_slice(),
+                p.translation.vector.as_slice()
+            ));
+        }
     }
-    let centre = o.translation.vector;
     Ok(FootGeometry {
         length: size[0],
         width: size[1],
         thickness: size[2],
-        sole_offset: centre - Vector3::new(0.0, 0.0, size[2] / 2.0),
+        sole_offset,
     })
 }

@@ -13,6 +13,8 @@ use capstep_launch::{self as launch, cmd, control_client};
 use capstep_logger as logger;
 use capstep_replay::{self as replay, balance_eval, plot};
 
+mod robot;
+
 #[derive(Parser)]
 #[command(
     name = "capstep",
@@ -48,6 +50,8 @@ enum Cmd {
     Swap(control_client::SwapArgs),
     /// The processes of a launched run: PID, state, uptime, restarts, last cycle.
     Status(control_client::StatusArgs),
+    /// Check a robot description (URDF) and print what capstep derives from it.
+    Robot(robot::RobotArgs),
     /// Push-recovery experiments of many real lockstep runs: push-map, random-pushes.
     #[command(subcommand)]
     Experiment(experiment::ExperimentCmd),
@@ -113,6 +117,7 @@ fn main() -> ExitCode {
         Cmd::Plot(args) => plot::run(args),
         Cmd::Swap(args) => control_client::swap(args),
         Cmd::Status(args) => control_client::status(args),
+        Cmd::Robot(args) => robot::run(args),
         Cmd::Experiment(cmd) => experiment::run(cmd),
         Cmd::Bench(args) => bench::run(args),
         Cmd::BusProbe(cmd) => bus_probe::run(cmd),

@@ -63,12 +63,7 @@ fn bad_flag(flag: &str, message: String) -> anyhow::Error {
 /// Reads the launch file named, or `./launch.toml`, or the embedded one.
 pub fn load(file: Option<&Path>) -> Result<LaunchConfig, ConfigError> {
     let read = |p: &Path| {
-        std::fs::read_to_string(p).map_err(|e| ConfigError {
-            file: p.display().to_string(),
-            line: 0,
-            key: String::new(),
-            message: format!("cannot read the launch file: {e}"),
-        })
+        capstep_interfaces::config::read_file(p, "the launch file").map(|(_, text)| text)
     };
     let dir_of = |p: &Path| {
         p.parent()
