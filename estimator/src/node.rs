@@ -20,13 +20,17 @@ pub struct Args {
     /// Estimator parameters as JSON (the launch file's `[process.estimator.params]`).
     #[arg(long)]
     pub params_json: Option<String>,
+    /// The robot description (URDF); the builtin robot without it.
+    #[arg(long)]
+    pub robot: Option<std::path::PathBuf>,
 }
 
 /// Runs the estimator process until stopped (SIGINT/SIGTERM).
 pub fn run(args: Args) -> anyhow::Result<()> {
     let params: Params = params_from_json(args.params_json.as_deref()).context("--params-json")?;
+    let robot = Robot::from_arg(args.robot.as_deref()).map_err(|e| anyhow!("--robot: {e}"))?;
     let mut estimator =
-        Estimator::new(Robot::builtin(), params).map_err(|e| anyhow!("estimator params: {e}"))?;
+        Estimator::new(robot, params).map_err(|e| anyhow!("estimator params: {e}"))?;
     let delay = DelayFaults::from_env().map_err(|e| anyhow!(e))?;
     let bus = Bus::open(&InstanceName::new(&args.instance)?, "estimator")?;
     node::run(&bus, &mut estimator, &delay)?;

@@ -67,6 +67,9 @@ pub struct Args {
     /// Balance parameters as JSON, for the in-process inner loop.
     #[arg(long)]
     pub balance_params_json: Option<String>,
+    /// The robot description (URDF); the builtin robot without it.
+    #[arg(long)]
+    pub robot: Option<std::path::PathBuf>,
     /// Hot-swap successor: initialize from the running motion process's
     /// MotionState, shadow it, and take over at a cycle boundary.
     #[arg(long)]
@@ -240,7 +243,7 @@ fn start(
     balance: Balance,
     dt: f64,
 ) -> anyhow::Result<Start> {
-    let robot = Robot::builtin();
+    let robot = Robot::from_arg(args.robot.as_deref()).context("--robot")?;
     let (s, running) = if let Some(json) = &args.takeover_state {
         let s: MotionState = serde_json::from_str(json).context("--takeover-state")?;
         tracing::info!(

@@ -22,9 +22,6 @@ use rapier3d_urdf::{UrdfLoaderOptions, UrdfMultibodyOptions, UrdfRobot};
 
 use crate::{SimConfig, SimError};
 
-/// Leg side prefixes of the URDF joint names: `left_hip_yaw`, `right_knee`, ...
-pub const SIDES: [&str; 2] = ["left", "right"];
-
 /// One actuated joint: its multibody link and its torque limit.
 #[derive(Debug, Clone, Copy)]
 pub struct JointRef {
@@ -105,9 +102,12 @@ impl World {
         let mut foot_bodies = Vec::with_capacity(2);
         let mut trunk = None;
         let mut hips = Vec::new();
-        for side in SIDES {
-            for name in LegJoints::NAMES {
-                let full = format!("{side}_{name}");
+        // The leg joints as the robot model finds them (by their axes).
+        let model = capstep_model::robot::Robot::from_urdf_file(&cfg.urdf)
+            .map_err(|e| SimError::Robot(e.to_string()))?;
+        for side in capstep_model::robot::Side::BOTH {
+            for (name, joint) in LegJoints::NAMES.iter().zip(&model.leg(side).joints) {
+                let full = joint.name.clone();
                 let missing = || SimError::Robot(format!("the URDF has no joint '{full}'"));
                 let uj = urdf
                     .joints
@@ -139,11 +139,11 @@ impl World {
                     link,
                     effort,
                 });
-                if name == "hip_yaw" {
+                if *name == "hip_yaw" {
                     trunk = Some(h.link1);
                     hips.push(uj.origin.xyz);
                 }
-                if name == "ankle_roll" {
+                if *name == "ankle_roll" {
                     foot_bodies.push(h.link2);
                 }
             }

@@ -56,6 +56,11 @@ impl Robot {
         }
     }
 
+    /// The robot of a node's `--robot PATH`, or the builtin one without it.
+    pub fn from_arg(path: Option<&Path>) -> Result<Robot, RobotError> {
+        path.map_or_else(|| Ok(Robot::builtin()), Robot::from_urdf_file)
+    }
+
     /// Reads and checks the URDF file at `path`.
     pub fn from_urdf_file(path: impl AsRef<Path>) -> Result<Robot, RobotError> {
         Robot::from_urdf_file_with(path, &RobotConfig::default())

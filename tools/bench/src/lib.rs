@@ -134,6 +134,8 @@ fn launch_args(instance: &str, duration: f64, report: PathBuf, realtime: bool) -
         foxglove: None,
         report: Some(report),
         instance: Some(instance.to_owned()),
+        robot: None,
+        robot_config: None,
     }
 }
 

@@ -44,4 +44,12 @@ pub struct LaunchArgs {
     /// Bus instance (service prefix capstep/<NAME>/); overrides `instance`.
     #[arg(long, value_name = "NAME")]
     pub instance: Option<String>,
+    /// Walk another robot (URDF): its own C, ZMP and step bounds and CoM
+    /// height from the description, the launch file's other lengths, times,
+    /// forces and gains scaled to it (`capstep robot URDF` shows them).
+    #[arg(long, value_name = "URDF")]
+    pub robot: Option<PathBuf>,
+    /// A robot config completing the URDF (leg joints, limits, foot box).
+    #[arg(long, value_name = "ROBOT.toml")]
+    pub robot_config: Option<PathBuf>,
 }

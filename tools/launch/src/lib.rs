@@ -24,6 +24,7 @@ mod params;
 mod plan;
 mod report;
 mod restart;
+mod robot;
 pub mod rt;
 mod run;
 mod standby;
@@ -113,7 +114,16 @@ pub fn run_config(cfg: LaunchConfig, args: LaunchArgs) -> anyhow::Result<ExitCod
 
 /// Runs `capstep launch`.
 pub fn main(args: LaunchArgs) -> anyhow::Result<ExitCode> {
-    let cfg = load(args.launch_file.as_deref())?;
+    let mut cfg = load(args.launch_file.as_deref())?;
+    if let Some(urdf) = &args.robot {
+        let p = robot::retarget(&mut cfg, urdf, args.robot_config.as_deref())?;
+        eprintln!(
+            "capstep launch: robot {} ({:.2} kg, CoM {:.3} m): C {:.4}, the launch file's keys scaled",
+            p.name, p.mass, p.com_height, p.c
+        );
+    } else if args.robot_config.is_some() {
+        return Err(bad_flag("robot-config", "needs --robot URDF".into()));
+    }
     if let Some(d) = args.duration {
         if !(d.is_finite() && d > 0.0) {
             return Err(bad_flag(

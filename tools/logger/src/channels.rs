@@ -72,16 +72,16 @@ struct RosString<'a> {
     data: &'a str,
 }
 
-/// The URDF as one `std_msgs/msg/String` message (CDR).
+/// The builtin robot's URDF as one `std_msgs/msg/String` message (CDR).
 pub fn robot_description() -> Vec<u8> {
+    robot_description_of(capstep_model::robot::DEFAULT_URDF)
+}
+
+/// A URDF as one `std_msgs/msg/String` message (CDR).
+pub fn robot_description_of(urdf: &str) -> Vec<u8> {
     let mut buf = Vec::new();
     // A string always encodes.
-    let _ = ros2::encode(
-        &RosString {
-            data: capstep_model::robot::DEFAULT_URDF,
-        },
-        &mut buf,
-    );
+    let _ = ros2::encode(&RosString { data: urdf }, &mut buf);
     buf
 }
 

@@ -111,6 +111,9 @@ pub struct Args {
     /// The MCAP file to write.
     #[arg(long, value_name = "FILE.mcap", required_unless_present = "foxglove")]
     pub log: Option<PathBuf>,
+    /// The robot description (URDF) of the run; the builtin robot without it.
+    #[arg(long)]
+    pub robot: Option<PathBuf>,
     /// Serve every topic live over the Foxglove WebSocket protocol on HOST:PORT.
     #[arg(long, value_name = "HOST:PORT")]
     pub foxglove: Option<String>,
@@ -278,8 +281,18 @@ pub fn run(args: Args, read_launch: meta::LaunchReader) -> anyhow::Result<ExitCo
     // Restarts and swaps, as the launcher saw them: they mark the gaps.
     let events = bus.polled_subscriber::<capstep_interfaces::ProcessEvent>()?;
     let specs = channels::all()?;
+    let (robot, urdf_text) = match &args.robot {
+        Some(p) => (
+            Robot::from_urdf_file(p).context("--robot")?,
+            std::fs::read_to_string(p).with_context(|| format!("--robot {}", p.display()))?,
+        ),
+        None => (
+            Robot::builtin(),
+            capstep_model::robot::DEFAULT_URDF.to_owned(),
+        ),
+    };
     let file = match &args.log {
-        Some(p) => match LogWriter::create(p, &facts.records(), &specs) {
+        Some(p) => match LogWriter::create_for(p, &facts.records(), &specs, &urdf_text) {
             Ok(w) => Some(w),
             Err(e) if writer::is_disk_full(&e) => {
                 eprintln!("capstep: error: {e:#}");
@@ -289,7 +302,7 @@ pub fn run(args: Args, read_launch: meta::LaunchReader) -> anyhow::Result<ExitCo
         },
         None => None,
     };
-    let urdf = channels::robot_description();
+    let urdf = channels::robot_description_of(&urdf_text);
     let live = match &args.foxglove {
         Some(addr) => Some(live::Live::start(addr, &specs, urdf.clone())?),
         None => None,
@@ -307,7 +320,7 @@ pub fn run(args: Args, read_launch: meta::LaunchReader) -> anyhow::Result<ExitCo
         None
     };
     let mut viewer = Viewer {
-        robot: Robot::builtin(),
+        robot,
         gravity: args.gravity,
         every,
         pending: BTreeMap::new(),

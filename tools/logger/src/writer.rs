@@ -99,6 +99,17 @@ impl LogWriter {
         metadata: &[mcap::records::Metadata],
         channels: &[ChannelSpec],
     ) -> anyhow::Result<Self> {
+        Self::create_for(path, metadata, channels, capstep_model::robot::DEFAULT_URDF)
+    }
+
+    /// Like [`LogWriter::create`], with `urdf` as the attached robot
+    /// description (`launch --robot`).
+    pub fn create_for(
+        path: &Path,
+        metadata: &[mcap::records::Metadata],
+        channels: &[ChannelSpec],
+        urdf: &str,
+    ) -> anyhow::Result<Self> {
         let file =
             File::create(path).with_context(|| format!("cannot create {}", path.display()))?;
         let mut w = mcap::WriteOptions::new()
@@ -121,7 +132,7 @@ impl LogWriter {
             create_time: 0,
             name: "robot.urdf".into(),
             media_type: "application/xml".into(),
-            data: std::borrow::Cow::Borrowed(capstep_model::robot::DEFAULT_URDF.as_bytes()),
+            data: std::borrow::Cow::Borrowed(urdf.as_bytes()),
         })?;
         let mut ids = HashMap::new();
         let mut schemas: HashMap<(String, Vec<u8>), u16> = HashMap::new();
