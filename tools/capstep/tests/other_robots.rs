@@ -3,7 +3,7 @@
 //! the 4 kg robot through a short walk with the scaled lateral push, the 40 kg
 //! one (offset hips, sole links, other names) through the same walk without
 //! it. Each is held to the gait issue's undisturbed targets and to velocity
-//! tracking within 20 %.
+//! tracking within 20 %, and the large robot's log replays bit for bit.
 
 mod common;
 
@@ -15,9 +15,12 @@ use common::EXE;
 
 const REPO: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../..");
 
-fn run(robot: &str, scenario: &str) -> Value {
+/// The run's report, and the verdicts of `replay --verify` of the estimator
+/// and motion on its log (the log carries the robot's URDF).
+fn run(robot: &str, scenario: &str) -> (Value, Vec<String>) {
     let d = common::dir(&format!("robot-{robot}"));
     let rep = d.join("report.json");
+    let log = d.join("run.mcap");
     let o = Command::new(EXE)
         .current_dir(&d)
         .args(["launch", "--lockstep", "--robot"])
@@ -30,6 +33,8 @@ fn run(robot: &str, scenario: &str) -> Value {
         ])
         .arg("--report")
         .arg(&rep)
+        .arg("--log")
+        .arg(&log)
         .stdin(Stdio::null())
         .output()
         .unwrap();
@@ -37,8 +42,25 @@ fn run(robot: &str, scenario: &str) -> Value {
     assert_eq!(o.status.code(), Some(0), "{robot}: {err}");
     assert!(err.contains(&format!("robot capstep_{robot}")), "{err}");
     let r: Value = serde_json::from_str(&std::fs::read_to_string(&rep).unwrap()).unwrap();
+    let verdicts = ["estimator", "motion"]
+        .map(|layer| {
+            let o = Command::new(EXE)
+                .arg("replay")
+                .arg(&log)
+                .args(["--verify", layer])
+                .output()
+                .unwrap();
+            assert_eq!(
+                o.status.code(),
+                Some(0),
+                "{layer}: {}",
+                String::from_utf8_lossy(&o.stderr)
+            );
+            String::from_utf8_lossy(&o.stdout).into_owned() + &String::from_utf8_lossy(&o.stderr)
+        })
+        .to_vec();
     let _ = std::fs::remove_dir_all(&d);
-    r
+    (r, verdicts)
 }
 
 /// The gait targets of the paper's-gait issue on every segment, and the
@@ -71,7 +93,7 @@ fn assert_gait(r: &Value, zmp_bounds: [f64; 2], vx: f64) {
 
 #[test]
 fn the_small_robot_walks_and_recovers_from_the_scaled_push() {
-    let r = run("small", "small-walk-push");
+    let (r, _) = run("small", "small-walk-push");
     // `capstep robot model/robot_small.urdf`: ZMP x [-0.0264, 0.0370], y ±0.0185.
     assert_gait(&r, [0.0370, 0.0185], 0.147);
     let pushes = r["pushes"].as_array().unwrap();
@@ -81,7 +103,11 @@ fn the_small_robot_walks_and_recovers_from_the_scaled_push() {
 
 #[test]
 fn the_large_offset_hip_robot_walks() {
-    let r = run("large", "large-walk");
+    let (r, verdicts) = run("large", "large-walk");
+    // Replayed on the robot of the log's URDF, bit for bit.
+    for v in verdicts {
+        assert!(v.contains("identical"), "{v}");
+    }
     // `capstep robot model/robot_large.urdf`: ZMP x [-0.0833, 0.1166], y ±0.0583.
     assert_gait(&r, [0.1166, 0.0583], 0.2546);
     assert!(r["footsteps"].as_array().unwrap().len() >= 12, "{r}");

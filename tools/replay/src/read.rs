@@ -51,6 +51,8 @@ pub struct Log {
     pub channels: BTreeMap<String, Channel>,
     /// `Some` when the file ends early (truncated, corrupted, not finalized).
     pub damage: Option<Damage>,
+    /// The attached robot description (`robot.urdf`), if any.
+    pub urdf: Option<String>,
 }
 
 const MAGIC: &[u8] = b"\x89MCAP0\r\n";
@@ -82,6 +84,7 @@ impl Log {
             metadata: BTreeMap::new(),
             channels: BTreeMap::new(),
             damage: None,
+            urdf: None,
         };
         let mut schemas: BTreeMap<u16, (String, String, Vec<u8>)> = BTreeMap::new();
         let mut topic_of: BTreeMap<u16, String> = BTreeMap::new();
@@ -159,6 +162,9 @@ impl Log {
                 }
                 Record::Metadata(m) => {
                     log.metadata.insert(m.name, m.metadata);
+                }
+                Record::Attachment { header, data, .. } if header.name == "robot.urdf" => {
+                    log.urdf = Some(String::from_utf8_lossy(&data).into_owned());
                 }
                 Record::DataEnd(_) | Record::Footer(_) => {
                     ended = true;

@@ -109,6 +109,17 @@ fn by_k<T: HasHeader + Copy>(v: &[T]) -> HashMap<u64, T> {
 }
 
 /// Runs the verification; `repeat` ≥ 1 passes for the throughput measurement.
+/// The robot the log was recorded with: its attached `robot.urdf` (the
+/// builtin robot when it has none, as logs before `launch --robot`).
+fn recorded_robot(log: &Log) -> anyhow::Result<Robot> {
+    match log.urdf.as_deref() {
+        Some(text) if text != capstep_model::robot::DEFAULT_URDF => {
+            Robot::from_urdf_str(text, "the log's robot.urdf").map_err(|e| anyhow::anyhow!("{e}"))
+        }
+        _ => Ok(Robot::builtin()),
+    }
+}
+
 pub fn verify(log: &Log, layer: Layer, repeat: u32) -> anyhow::Result<Outcome> {
     let t0 = Instant::now();
     let passes = repeat.max(1);
@@ -131,8 +142,9 @@ fn verify_estimator(log: &Log, passes: u32, t0: Instant) -> anyhow::Result<Outco
         .map(|s| (*s, logged.get(&s.header.k).copied()))
         .collect();
     let decode = t0.elapsed();
+    let robot = recorded_robot(log)?;
     run_passes(layer, passes, decode, inputs.len(), |first| {
-        let mut est = Estimator::new(Robot::builtin(), p)
+        let mut est = Estimator::new(robot.clone(), p)
             .map_err(|e| anyhow::anyhow!("estimator params: {e}"))?;
         let mut c = Compare::new("/state");
         let mut missing = 0;
@@ -249,9 +261,10 @@ fn verify_motion(log: &Log, passes: u32, t0: Instant) -> anyhow::Result<Outcome>
         .collect();
     let decode = t0.elapsed();
     let notes = std::cell::RefCell::new(Vec::new());
+    let robot = recorded_robot(log)?;
     let mut o = run_passes(layer, passes, decode, inputs.len(), |first| {
         let balance = Balance::new(bp).map_err(|e| anyhow::anyhow!("balance params: {e}"))?;
-        let core = MotionCore::new(p, balance, 1.0 / hz, Robot::builtin());
+        let core = MotionCore::new(p, balance, 1.0 / hz, robot.clone());
         let mut ct = Compare::new("/joint_targets");
         let mut cm = Compare::new("/motion_state");
         let mut missing = 0;
