@@ -123,7 +123,8 @@ pub fn retarget(
                 }
             }
         }
-        if TAKE_ROBOT.contains(&p.name.as_str()) {
+        // A process with its own `program` keeps its command line.
+        if p.program.is_none() && TAKE_ROBOT.contains(&p.name.as_str()) {
             p.args.extend(["--robot".to_owned(), path.clone()]);
         }
     }
