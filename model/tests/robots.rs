@@ -176,3 +176,59 @@ fn a_fixed_link_is_merged_by_the_parallel_axis_theorem() {
         Ok(_) => panic!("a moving neck was accepted"),
     }
 }
+
+/// A continuous leg joint needs its limits from the robot config; a `[legs]`
+/// mapping names the joints instead of the axis search, with the same result.
+#[test]
+fn the_robot_config_gives_continuous_limits_and_names_the_legs() {
+    let base = text("robot_small.urdf");
+    let cont = base.replacen(
+        "name=\"left_hip_yaw\" type=\"revolute\"",
+        "name=\"left_hip_yaw\" type=\"continuous\"",
+        1,
+    );
+    assert_ne!(cont, base);
+    match Robot::from_urdf_str(&cont, "c.urdf") {
+        Err(e) => assert!(e.to_string().contains("[limits.left_hip_yaw]"), "{e}"),
+        Ok(_) => panic!("a continuous joint without limits was accepted"),
+    }
+    let small = load("robot_small.urdf");
+    let l = small.leg(Side::Left).joints[0].limit;
+    let cfg = RobotConfig::parse(
+        "r.toml",
+        &format!(
+            "[limits.left_hip_yaw]\nlower = {}\nupper = {}\neffort = {}\nvelocity = {}\n",
+            l.lower, l.upper, l.effort, l.velocity
+        ),
+    )
+    .unwrap();
+    assert_eq!(
+        Robot::from_urdf_str_with(&cont, "c.urdf", &cfg).unwrap(),
+        small
+    );
+    let names = |s: Side| {
+        small
+            .leg(s)
+            .joints
+            .iter()
+            .map(|j| format!("\"{}\"", j.name))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let legs = format!(
+        "[legs]\nleft = [{}]\nright = [{}]\n",
+        names(Side::Left),
+        names(Side::Right)
+    );
+    let cfg = RobotConfig::parse("r.toml", &legs).unwrap();
+    assert_eq!(
+        Robot::from_urdf_str_with(&base, "s.urdf", &cfg).unwrap(),
+        small
+    );
+    // A mapping naming a joint that is not there is refused by name.
+    let bad = RobotConfig::parse("r.toml", &legs.replacen("left_knee", "left_kne", 1)).unwrap();
+    match Robot::from_urdf_str_with(&base, "s.urdf", &bad) {
+        Err(e) => assert!(e.to_string().contains("left_kne"), "{e}"),
+        Ok(_) => panic!("a missing joint was accepted"),
+    }
+}
