@@ -54,21 +54,8 @@ fn step_cost(c: &SimConfig) -> f64 {
 fn loaded_sole(c: &SimConfig) -> (f64, f64, f64) {
     let mut sim = Sim::new(c.clone(), default_standing()).expect("robot");
     let end = capstep_simulator::stance::onto_left_sole(&mut sim).expect("finite");
-    let o0 = sim.observe();
-    let mut worst = (0.0f64, 0.0f64, 0.0f64);
-    for _ in 0..800 {
-        let o = sim.step(&held(end)).expect("finite");
-        let (p0, p) = (o0.truth.foot_pos[0], o.truth.foot_pos[0]);
-        let slide = ((p[0] - p0[0]).powi(2) + (p[1] - p0[1]).powi(2)).sqrt();
-        let turn = capstep_model::angle::yaw(&o.truth.foot_quat[0])
-            - capstep_model::angle::yaw(&o0.truth.foot_quat[0]);
-        worst = (
-            worst.0.max(slide),
-            worst.1.max(turn.abs()),
-            worst.2.max(-p[2]),
-        );
-    }
-    (worst.0 * 1e3, worst.1 * 1e3, worst.2 * 1e3)
+    let d = capstep_simulator::stance::hold_left_sole(&mut sim, end, 800).expect("finite");
+    (d.slide * 1e3, d.turn * 1e3, d.sink * 1e3)
 }
 
 fn stand_drift(c: &SimConfig) -> f64 {

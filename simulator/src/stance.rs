@@ -1,7 +1,8 @@
-//! Test stances: joint targets from the model's IK, and the maneuver that
-//! puts the held robot's whole weight on one sole.
+//! Test stances: joint targets from the model's IK, the maneuver that puts
+//! the held robot's whole weight on one sole, and how far that sole moves.
 
 use capstep_interfaces::Legs;
+use capstep_model::angle::yaw;
 use capstep_model::robot::{Robot, Side};
 use nalgebra::{Isometry3, Translation3, Vector3};
 
@@ -59,4 +60,36 @@ pub fn onto_left_sole(sim: &mut Sim) -> Result<Legs, SimError> {
         })?;
     }
     Ok(end)
+}
+
+/// How far the left sole moved while held: the worst horizontal slide (m),
+/// turn about z (rad) and sink below the ground (m), and whether the robot
+/// fell.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct SoleDrift {
+    pub slide: f64,
+    pub turn: f64,
+    pub sink: f64,
+    pub fell: bool,
+}
+
+/// Holds the targets `q` for `cycles` control cycles and measures the left
+/// sole against where it was at the start ([`onto_left_sole`] first).
+pub fn hold_left_sole(sim: &mut Sim, q: Legs, cycles: usize) -> Result<SoleDrift, SimError> {
+    let o0 = sim.observe();
+    let (p0, yaw0) = (o0.truth.foot_pos[0], yaw(&o0.truth.foot_quat[0]));
+    let held = CycleInput {
+        q,
+        ..Default::default()
+    };
+    let mut d = SoleDrift::default();
+    for _ in 0..cycles {
+        let o = sim.step(&held)?;
+        let p = o.truth.foot_pos[0];
+        d.slide = d.slide.max((p[0] - p0[0]).hypot(p[1] - p0[1]));
+        d.turn = d.turn.max((yaw(&o.truth.foot_quat[0]) - yaw0).abs());
+        d.sink = d.sink.max(-p[2]);
+        d.fell |= o.truth.fallen;
+    }
+    Ok(d)
 }

@@ -438,26 +438,13 @@ fn a_loaded_sole_neither_sinks_nor_slides_nor_turns() {
     });
     // Onto the left sole and settled (4 s), then 4 s measured.
     let end = capstep_simulator::stance::onto_left_sole(&mut sim).expect("finite");
-    let held = CycleInput {
-        q: end,
-        ..Default::default()
-    };
-    let o0 = sim.observe();
-    assert_eq!(o0.truth.contact, [true, false], "on the left foot alone");
-    let mut worst = (0.0f64, 0.0f64, 0.0f64);
-    for _ in 0..800 {
-        let o = sim.step(&held).expect("finite");
-        let (p0, p) = (o0.truth.foot_pos[0], o.truth.foot_pos[0]);
-        let slide = horizontal_distance(p, p0);
-        let turn = capstep_model::angle::yaw(&o.truth.foot_quat[0])
-            - capstep_model::angle::yaw(&o0.truth.foot_quat[0]);
-        worst = (
-            worst.0.max(slide),
-            worst.1.max(turn.abs()),
-            worst.2.max(-p[2]),
-        );
-        assert!(!o.truth.fallen);
-    }
+    assert_eq!(
+        sim.observe().truth.contact,
+        [true, false],
+        "on the left foot alone"
+    );
+    let d = capstep_simulator::stance::hold_left_sole(&mut sim, end, 800).expect("finite");
+    assert!(!d.fell);
     let w = sim.mass() * 9.81;
     let load = sim.observe().sensors.foot_force[0];
     assert!(
@@ -466,7 +453,7 @@ fn a_loaded_sole_neither_sinks_nor_slides_nor_turns() {
     );
     // 4 s under the whole weight: below 0.1 mm of sliding, 1 mrad of turn and
     // 0.1 mm of sinking.
-    assert!(worst.0 < 1e-4, "slid {} m", worst.0);
-    assert!(worst.1 < 1e-3, "turned {} rad", worst.1);
-    assert!(worst.2 < 1e-4, "sank {} m", worst.2);
+    assert!(d.slide < 1e-4, "slid {} m", d.slide);
+    assert!(d.turn < 1e-3, "turned {} rad", d.turn);
+    assert!(d.sink < 1e-4, "sank {} m", d.sink);
 }
