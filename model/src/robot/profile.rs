@@ -63,11 +63,9 @@ pub struct Profile {
     pub reach: f64,
     /// Sagittal footstep bounds on F_x.
     pub step_x: [f64; 2],
-    /// IK∘FK over the workspace ([`RoundTrip::over_workspace`]).
-    pub ik_round_trip: RoundTrip,
 }
 
-/// IK of the sole poses that FK gives for joint angles spread over the
+/// `capstep robot`'s check of the IK: IK of the sole poses that FK gives for joint angles spread over the
 /// limits, and FK of the result: the largest pose error.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct RoundTrip {
@@ -144,7 +142,6 @@ impl Profile {
             zmp_y: [-ZMP_SIDE * hw, ZMP_SIDE * hw],
             reach,
             step_x: [-REACH_USED * reach, REACH_USED * reach],
-            ik_round_trip: RoundTrip::over_workspace(robot),
         }
     }
 }
@@ -164,7 +161,8 @@ mod tests {
         assert!((p.step_x[1] - 0.15).abs() < 0.005, "step_x {:?}", p.step_x);
         assert!((p.reference_height - 0.585).abs() < 1e-3);
         assert_eq!(p.legs[0][3], "left_knee");
-        assert_eq!((p.ik_round_trip.poses, p.ik_round_trip.refused), (1458, 0));
-        assert!(p.ik_round_trip.worst < 1e-9, "{:?}", p.ik_round_trip);
+        let rt = RoundTrip::over_workspace(&Robot::builtin());
+        assert_eq!((rt.poses, rt.refused), (1458, 0));
+        assert!(rt.worst < 1e-9, "{rt:?}");
     }
 }

@@ -7,7 +7,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use anyhow::Context;
-use capstep_model::robot::profile::Profile;
+use capstep_model::robot::profile::{Profile, RoundTrip};
 use capstep_model::robot::{Robot, RobotConfig};
 
 /// Flags of `capstep robot`.
@@ -31,20 +31,31 @@ pub fn run(args: RobotArgs) -> anyhow::Result<ExitCode> {
     // The error's text already holds its cause.
     let robot =
         Robot::from_urdf_file_with(&args.urdf, &config).map_err(|e| anyhow::anyhow!("{e}"))?;
-    let p = Profile::of(&robot);
+    let r = Report {
+        profile: Profile::of(&robot),
+        ik_round_trip: RoundTrip::over_workspace(&robot),
+    };
     if args.json {
         println!(
             "{}",
-            serde_json::to_string_pretty(&p).context("profile as JSON")?
+            serde_json::to_string_pretty(&r).context("profile as JSON")?
         );
     } else {
-        print!("{}", text(&p, &args.urdf.display().to_string()));
+        print!("{}", text(&r, &args.urdf.display().to_string()));
     }
     Ok(ExitCode::SUCCESS)
 }
 
-fn text(p: &Profile, file: &str) -> String {
-    let rt = &p.ik_round_trip;
+/// The profile and the IK check, as printed.
+#[derive(serde::Serialize)]
+struct Report {
+    #[serde(flatten)]
+    profile: Profile,
+    ik_round_trip: RoundTrip,
+}
+
+fn text(r: &Report, file: &str) -> String {
+    let (p, rt) = (&r.profile, &r.ik_round_trip);
     let hip = if p.spherical_hip {
         "the three hip axes meet: closed-form IK"
     } else {
