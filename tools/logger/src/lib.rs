@@ -282,10 +282,12 @@ pub fn run(args: Args, read_launch: meta::LaunchReader) -> anyhow::Result<ExitCo
     let events = bus.polled_subscriber::<capstep_interfaces::ProcessEvent>()?;
     let specs = channels::all()?;
     let (robot, urdf_text) = match &args.robot {
-        Some(p) => (
-            Robot::from_urdf_file(p).context("--robot")?,
-            std::fs::read_to_string(p).with_context(|| format!("--robot {}", p.display()))?,
-        ),
+        Some(p) => {
+            let text =
+                std::fs::read_to_string(p).with_context(|| format!("--robot {}", p.display()))?;
+            let r = Robot::from_urdf_str(&text, &p.display().to_string()).context("--robot")?;
+            (r, text)
+        }
         None => (
             Robot::builtin(),
             capstep_model::robot::DEFAULT_URDF.to_owned(),

@@ -89,8 +89,7 @@ impl<'u> Tree<'u> {
     }
 
     /// The joints whose parent is `link`.
-    pub fn children(&self, link: &str) -> impl Iterator<Item = &'u urdf_rs::Joint> + '_ {
-        let link = link.to_owned();
+    pub fn children<'a>(&'a self, link: &'a str) -> impl Iterator<Item = &'u urdf_rs::Joint> + 'a {
         self.joints
             .values()
             .copied()
