@@ -15,6 +15,9 @@
 //!   undisturbed walk (the mean of the last steps before the push of the same
 //!   foot: footstep vector within 10 % of its length, step time within 10 %).
 //!   `steps_to_recover` counts the footsteps after the push before that pair.
+//! - A **flight** is a run of cycles with neither sole on the ground (after
+//!   the first contact, before a fall): a hop, which a walking gait has none
+//!   of. Its duration counts whole cycles.
 
 use capstep_interfaces::messages::{Command, GroundTruth, Push};
 use capstep_model::angle::{wrap, yaw as yaw_of};
@@ -94,6 +97,15 @@ pub struct Evaluation {
     pub velocity: Vec<VelocitySegment>,
     pub pushes: Vec<PushOutcome>,
     pub footsteps: Vec<Footstep>,
+    pub flights: Vec<Flight>,
+}
+
+/// Cycles with neither sole on the ground: when they began and how long
+/// they lasted, s.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Flight {
+    pub at: f64,
+    pub duration: f64,
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -120,7 +132,14 @@ pub struct Evaluator {
     pushes: Vec<(f64, [f64; 3], usize)>,
     yaw_unwrapped: Option<f64>,
     last_t: f64,
+    /// The last cycle's length, s.
+    cycle: f64,
     fell_at: Option<f64>,
+    /// A sole has touched the ground (flights count from then on).
+    grounded: bool,
+    flights: Vec<Flight>,
+    /// The flight under way: its first cycle.
+    airborne_since: Option<f64>,
 }
 
 impl Default for Evaluator {
@@ -142,22 +161,47 @@ impl Evaluator {
             pushes: Vec::new(),
             yaw_unwrapped: None,
             last_t: 0.0,
+            cycle: 0.0,
             fell_at: None,
+            grounded: false,
+            flights: Vec::new(),
+            airborne_since: None,
         }
     }
 
     /// One cycle's ground truth, command in force and push.
     pub fn observe(&mut self, g: &GroundTruth, cmd: &Command, push: &Push) {
         let t = g.header.t;
+        self.cycle = t - self.last_t;
         self.last_t = t;
         if g.fallen && self.fell_at.is_none() {
             self.fell_at = Some(t);
         }
+        self.flight(g, t);
         if push.active {
             self.pushes.push((t, push.impulse, self.steps.len()));
         }
         self.footsteps(g, t);
         self.velocity(g, cmd, t);
+    }
+
+    /// Ends a flight at the first cycle with a sole on the ground (or at the
+    /// fall), or starts one.
+    fn flight(&mut self, g: &GroundTruth, t: f64) {
+        let on_ground = g.contact.iter().any(|&c| c);
+        self.grounded |= on_ground;
+        let airborne = self.grounded && !on_ground && self.fell_at.is_none();
+        match (airborne, self.airborne_since) {
+            (true, None) => self.airborne_since = Some(t),
+            (false, Some(at)) => {
+                self.airborne_since = None;
+                self.flights.push(Flight {
+                    at,
+                    duration: t - at,
+                });
+            }
+            _ => {}
+        }
     }
 
     fn footsteps(&mut self, g: &GroundTruth, t: f64) {
@@ -251,6 +295,13 @@ impl Evaluator {
     pub fn finish(mut self) -> Evaluation {
         let end = self.last_t;
         self.close_segment(end);
+        // A flight still under way at the end counts to its last cycle.
+        if let Some(at) = self.airborne_since.take() {
+            self.flights.push(Flight {
+                at,
+                duration: end + self.cycle - at,
+            });
+        }
         let pushes = self
             .pushes
             .iter()
@@ -261,6 +312,7 @@ impl Evaluator {
             velocity: self.segments,
             pushes,
             footsteps: self.steps,
+            flights: self.flights,
         }
     }
 
@@ -376,6 +428,56 @@ mod tests {
         assert_eq!(e.velocity[1].commanded, [0.1, 0.0, 0.0]);
         assert!(e.velocity[1].achieved.is_none(), "shorter than settle");
         assert_eq!(e.velocity[0].achieved, Some([0.0, 0.0, 0.0]));
+    }
+
+    #[test]
+    fn a_hop_is_a_flight_of_whole_cycles_and_a_walk_has_none() {
+        let mut ev = Evaluator::new(EvalConfig::default());
+        walk(&mut ev, 2.0, None, |_| 0.0);
+        assert!(
+            ev.clone().finish().flights.is_empty(),
+            "one sole always down"
+        );
+        // Before the first contact (a drop) is no flight; then a hop of 4
+        // cycles at 2.0 s, and one of 2 cycles still under way at the end.
+        let mut ev = Evaluator::new(EvalConfig::default());
+        let dt = 0.01;
+        for k in 0..300u64 {
+            let t = k as f64 * dt;
+            let down = (3..200).contains(&k) || (204..298).contains(&k);
+            let g = GroundTruth {
+                header: Header { k, t, stamp_ns: 0 },
+                contact: [down, down && k % 2 == 0],
+                ..GroundTruth::default()
+            };
+            ev.observe(&g, &Command::default(), &Push::default());
+        }
+        let f = ev.finish().flights;
+        assert_eq!(f.len(), 2, "{f:?}");
+        assert!(
+            (f[0].at - 2.0).abs() < 1e-9 && (f[0].duration - 0.04).abs() < 1e-9,
+            "{f:?}"
+        );
+        assert!(
+            (f[1].at - 2.98).abs() < 1e-9 && (f[1].duration - 0.02).abs() < 1e-9,
+            "{f:?}"
+        );
+        // After a fall nothing counts.
+        let mut ev = Evaluator::new(EvalConfig::default());
+        for k in 0..20u64 {
+            let g = GroundTruth {
+                header: Header {
+                    k,
+                    t: k as f64 * dt,
+                    stamp_ns: 0,
+                },
+                contact: [k < 10; 2],
+                fallen: k >= 8,
+                ..GroundTruth::default()
+            };
+            ev.observe(&g, &Command::default(), &Push::default());
+        }
+        assert!(ev.finish().flights.is_empty());
     }
 
     #[test]

@@ -352,6 +352,7 @@ mod tests {
             velocity: vec![],
             pushes: vec![],
             footsteps,
+            flights: vec![],
         };
         (g, eval)
     }

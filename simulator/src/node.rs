@@ -274,6 +274,7 @@ fn report(
         velocity: evaluation.velocity,
         estimator: tally.estimate.finish(),
         gait,
+        flight: crate::report::FlightReport::of(&evaluation.flights),
         stopped_by: stopped_by.to_owned(),
         logger: tally.logger.report(),
     }

@@ -135,6 +135,9 @@ pub struct Report {
     /// command, undisturbed cycles only (see `gait.rs`).
     #[serde(default)]
     pub gait: Vec<crate::gait::GaitSegment>,
+    /// Cycles with neither sole on the ground: hops (see `evaluate.rs`).
+    #[serde(default)]
+    pub flight: FlightReport,
     /// Why the run ended: "duration", "signal", "fell".
     pub stopped_by: String,
     /// Lockstep: when the simulator declared the logger dead and stopped
@@ -142,6 +145,30 @@ pub struct Report {
     /// or without one (see `logger_watch.rs`).
     #[serde(default)]
     pub logger: Option<crate::logger_watch::LoggerReport>,
+}
+
+/// The run's flights: how many, their total and longest duration (s), and
+/// when the first [`FLIGHTS_LISTED`] began.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct FlightReport {
+    pub episodes: usize,
+    pub total_s: f64,
+    pub longest_s: f64,
+    pub at: Vec<f64>,
+}
+
+/// Flights listed by their start in [`FlightReport::at`].
+pub const FLIGHTS_LISTED: usize = 20;
+
+impl FlightReport {
+    pub fn of(flights: &[crate::evaluate::Flight]) -> Self {
+        Self {
+            episodes: flights.len(),
+            total_s: flights.iter().map(|f| f.duration).sum(),
+            longest_s: flights.iter().map(|f| f.duration).fold(0.0, f64::max),
+            at: flights.iter().take(FLIGHTS_LISTED).map(|f| f.at).collect(),
+        }
+    }
 }
 
 #[cfg(test)]
