@@ -303,6 +303,11 @@ pub struct MotionState {
     pub open_loop: bool,
     /// Generation of the process that published this.
     pub generation: u64,
+    /// Height of the CoM reference point above the support sole less the
+    /// pendulum's `com_height`, m: nonzero after a touch-down before the
+    /// plan, back to 0 by the swing's apex time τ.
+    #[serde(default)]
+    pub height_offset: f64,
 }
 
 /// Simulator ground truth, for logging and evaluation only: no controller

@@ -24,7 +24,8 @@ pub struct MotionInput {
     pub measured: Option<State>,
     /// The velocity command V in force, for the in-process balance law.
     pub v: [f64; 3],
-    /// Normal force under each sole (left, right), N, for early contact.
+    /// Normal force under each sole (left, right), N: early contact, and
+    /// the feed-forward's split of the weight while both soles carry.
     pub foot_force: [f64; 2],
 }
 
@@ -87,6 +88,10 @@ pub struct MotionCore {
     support_pose: [f64; 3],
     q_last: Option<Legs>,
     generation: u64,
+    /// The CoM reference point's height above the support sole less
+    /// `com_height`, m: see [`MotionCore::exchange_support`]; 0 again by the
+    /// swing's apex.
+    height_offset: f64,
 }
 
 impl MotionCore {
@@ -107,6 +112,7 @@ impl MotionCore {
             goal: [swing_pose[0], swing_pose[1], swing_pose[3]],
             t_since: 0.0,
             t_rem: params.fallback_step_time,
+            height_offset: 0.0,
             steps: 0,
             support_pose: [0.0; 3],
             q_last: None,
@@ -151,6 +157,7 @@ impl MotionCore {
         self.steps = s.steps;
         self.support_pose = s.support_pose;
         self.q_last = Some(s.q);
+        self.height_offset = s.height_offset;
     }
 
     /// The generation of the process running this core (0 for the first,
@@ -195,6 +202,11 @@ impl MotionCore {
         let (plan, external) = self.choose_plan(input);
         self.z = plan.z;
         self.t_rem = plan.t.max(0.0);
+        // Back to the pendulum height, linearly, by the swing's apex time τ
+        // (the descent and the next touch-down then have the nominal
+        // geometry), or by the exchange if that comes first.
+        let to_apex = (plan.tau - self.t_since).min(self.t_rem);
+        self.height_offset -= self.height_offset * (dt / to_apex.max(dt)).min(1.0);
         // F is relative to the CoM at T, eqs. (21), (24): predicted from the
         // measured state when the plan is the balance process's (it planned
         // from that state), else from the motion pendulum.
@@ -244,9 +256,13 @@ impl MotionCore {
                 }
             }
         }
-        let (q, ik_clamped) =
-            self.legs
-                .joint_targets(self.lambda, &self.c, &self.swing, self.q_last.as_ref());
+        let (q, ik_clamped) = self.legs.joint_targets(
+            self.lambda,
+            &self.c,
+            &self.swing,
+            self.height_offset,
+            self.q_last.as_ref(),
+        );
         let qd = match self.q_last {
             Some(last) => {
                 let (a, b) = (q.to_array(), last.to_array());
@@ -255,7 +271,7 @@ impl MotionCore {
             None => Legs::default(),
         };
         let tau = if self.params.feedforward {
-            self.feedforward(&q, &plan)
+            self.feedforward(&q, &plan, input.foot_force)
         } else {
             Legs::default()
         };
@@ -330,6 +346,7 @@ impl MotionCore {
             q: self.q_last.unwrap_or_default(),
             open_loop: self.params.open_loop,
             generation: self.generation,
+            height_offset: self.height_offset,
         }
     }
 
@@ -337,8 +354,11 @@ impl MotionCore {
     /// own next two cycles from here (the LIP of eq. (1) about z, and the
     /// swing foot's spline), standing on the support sole. The measured-state
     /// blend (25) and re-plans move the targets in jumps that no servo should
-    /// be asked to accelerate; the model's prediction has none.
-    fn feedforward(&self, q: &Legs, plan: &Plan) -> Legs {
+    /// be asked to accelerate; the model's prediction has none. While both
+    /// soles carry (`foot_force`, N), the torques of standing on either sole
+    /// are mixed in proportion to their loads, so that the weight passes from
+    /// one leg to the other as the ground takes it, not in one cycle.
+    fn feedforward(&self, q: &Legs, plan: &Plan, foot_force: [f64; 2]) -> Legs {
         let (dt, c_const) = (self.dt, self.balance.params().c);
         let mut history = [*q; 3];
         let (mut c, mut swing, mut t_since, mut t_rem) =
@@ -356,7 +376,10 @@ impl MotionCore {
             );
             t_since += dt;
             t_rem = (t_rem - dt).max(0.0);
-            *next = self.legs.joint_targets(self.lambda, &c, &swing, Some(q)).0;
+            *next = self
+                .legs
+                .joint_targets(self.lambda, &c, &swing, self.height_offset, Some(q))
+                .0;
         }
         let [q0, q1, q2] = &history;
         let (robot, side, g) = (
@@ -364,8 +387,16 @@ impl MotionCore {
             Side::of_support(self.lambda),
             lip::GRAVITY,
         );
-        let tau = robot.single_support_torques([q0, q1, q2], dt, side, g);
-        robot.limit_to_sole(&tau, q, side, g)
+        let on = |side: Side| {
+            let tau = robot.single_support_torques([q0, q1, q2], dt, side, g);
+            robot.limit_to_sole(&tau, q, side, g)
+        };
+        let w = load_share(foot_force, side.other());
+        if w == 0.0 {
+            return on(side);
+        }
+        let (a, b) = (on(side).to_array(), on(side.other()).to_array());
+        Legs::from_array(std::array::from_fn(|i| (1.0 - w) * a[i] + w * b[i]))
     }
 
     /// Advances the motion pendulum by `t` about the pivot shifted by z.
@@ -374,9 +405,15 @@ impl MotionCore {
     }
 
     /// The swing foot becomes the support foot: re-express the pendulum and
-    /// the old support foot in the new support frame, flip λ.
+    /// the old support foot in the new support frame, flip λ. A sole that
+    /// meets the ground early is still `fz` above the support sole in the
+    /// model: the new frame starts there, with the trunk `fz` lower above it
+    /// and the old support sole `fz` below it, so that neither leg's target
+    /// jumps (snapping it to the ground made the new support leg `fz`
+    /// longer in one cycle: a push-off and a hop, BENCHMARKS.md "Flights").
     fn exchange_support(&mut self) {
-        let [fx, fy, _, fyaw] = self.swing.pose();
+        let [fx, fy, fz, fyaw] = self.swing.pose();
+        self.height_offset -= fz;
         let (s, co) = fyaw.sin_cos();
         // p_new = R(-yaw) (p_old - f)
         let rot = |x: f64, y: f64| (co * x + s * y, -s * x + co * y);
@@ -384,7 +421,7 @@ impl MotionCore {
         let (vx, vy) = rot(self.c[1], self.c[3]);
         self.c = [cx, vx, cy, vy];
         let (ox, oy) = rot(-fx, -fy);
-        self.swing = SwingFoot::at_rest([ox, oy, 0.0, -fyaw]);
+        self.swing = SwingFoot::at_rest([ox, oy, -fz, -fyaw]);
         self.goal = [ox, oy, -fyaw];
         self.z = [0.0; 2];
         // Odometry of the support foot in W.
@@ -395,6 +432,18 @@ impl MotionCore {
         self.t_since = 0.0;
         self.t_rem = self.params.fallback_step_time;
         self.steps += 1;
+    }
+}
+
+/// The share of the weight on sole `side` by the measured loads (N): 0
+/// while it carries nothing.
+fn load_share(foot_force: [f64; 2], side: Side) -> f64 {
+    let on = foot_force[side.index()].max(0.0);
+    let off = foot_force[side.other().index()].max(0.0);
+    if on > 0.0 {
+        on / (on + off)
+    } else {
+        0.0
     }
 }
 
@@ -421,6 +470,55 @@ pub fn blend_per_cycle(xi: f64, dt: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::{blend_per_cycle, XI_PERIOD};
+
+    #[test]
+    fn the_load_share_of_a_sole_follows_the_measured_forces() {
+        use super::load_share;
+        use capstep_model::robot::Side;
+        assert_eq!(load_share([100.0, 0.0], Side::Left), 1.0);
+        assert_eq!(load_share([0.0, 100.0], Side::Left), 0.0);
+        assert_eq!(load_share([30.0, 90.0], Side::Right), 0.75);
+        assert_eq!(load_share([-5.0, 40.0], Side::Right), 1.0);
+        assert_eq!(load_share([0.0, 0.0], Side::Right), 0.0);
+    }
+
+    #[test]
+    fn with_both_soles_loaded_the_feed_forward_mixes_the_two_supports() {
+        use super::{MotionCore, Plan};
+        use crate::MotionParams;
+        use capstep_balance::controller::Balance;
+        use capstep_balance::params::Params;
+        use capstep_model::robot::Robot;
+        let core = MotionCore::new(
+            MotionParams::default(),
+            Balance::new(Params::default()).unwrap(),
+            0.005,
+            Robot::builtin(),
+        );
+        let q = core.legs.robot().standing_pose();
+        let plan = Plan {
+            z: [0.0; 2],
+            t: 0.3,
+            tau: 0.148,
+            f: [0.0, -0.18],
+            f_theta: 0.0,
+        };
+        // The core starts on the left sole.
+        let left = core.feedforward(&q, &plan, [130.0, 0.0]).to_array();
+        let right = core.feedforward(&q, &plan, [0.0, 130.0]).to_array();
+        let none = core.feedforward(&q, &plan, [0.0, 0.0]).to_array();
+        let quarter = core.feedforward(&q, &plan, [30.0, 90.0]).to_array();
+        assert_eq!(left, none, "in the air: the planned support");
+        assert!(left.iter().zip(&right).any(|(a, b)| (a - b).abs() > 1.0));
+        for i in 0..12 {
+            let want = 0.25 * left[i] + 0.75 * right[i];
+            assert!(
+                (quarter[i] - want).abs() < 1e-9,
+                "joint {i}: {} vs {want}",
+                quarter[i]
+            );
+        }
+    }
 
     #[test]
     fn the_blend_pulls_as_fast_per_second_at_any_rate() {

@@ -39,10 +39,15 @@ impl LegTargets {
 
     /// The trunk frame B in S: above the CoM reference point at the pendulum
     /// height, yawed halfway towards the swing foot, pitched by `trunk_pitch`.
-    pub fn trunk_in_support(&self, c: &[f64; 4], swing: &SwingFoot) -> Isometry3<f64> {
+    pub fn trunk_in_support(
+        &self,
+        c: &[f64; 4],
+        swing: &SwingFoot,
+        height_offset: f64,
+    ) -> Isometry3<f64> {
         let yaw = 0.5 * swing.yaw.p;
         Isometry3::from_parts(
-            Translation3::new(c[0], c[2], self.params.com_height),
+            Translation3::new(c[0], c[2], self.params.com_height + height_offset),
             UnitQuaternion::from_euler_angles(0.0, self.params.trunk_pitch, yaw),
         )
     }
@@ -55,9 +60,10 @@ impl LegTargets {
         lambda: i8,
         c: &[f64; 4],
         swing: &SwingFoot,
+        height_offset: f64,
         q_last: Option<&Legs>,
     ) -> (Legs, bool) {
-        let trunk_inv = self.trunk_in_support(c, swing).inverse();
+        let trunk_inv = self.trunk_in_support(c, swing, height_offset).inverse();
         let support = trunk_inv;
         let [x, y, z, yaw] = swing.pose();
         let swing_sole = trunk_inv

@@ -129,6 +129,7 @@ impl ProbeSamples {
                 q: s.legs(),
                 open_loop: true,
                 generation: u64::MAX - 1 - variant,
+                height_offset: s.f(),
             },
             ground_truth: GroundTruth {
                 header: s.header(),
