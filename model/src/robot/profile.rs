@@ -15,10 +15,9 @@
 use serde::Serialize;
 
 use super::{Robot, Side};
+use crate::lip::GRAVITY;
 use capstep_interfaces::messages::LegJoints;
 
-/// Standard gravity, m/s².
-pub const G: f64 = 9.81;
 /// Fraction of the sole's half length the ZMP may use towards the toe.
 pub const ZMP_TOE: f64 = 0.7;
 /// Fraction of the sole's half length the ZMP may use towards the heel.
@@ -137,7 +136,7 @@ impl Profile {
             sole_ahead: foot.sole_offset.x,
             com_height: h,
             reference_height: robot.standing_com_reference_height(),
-            c: (G / h).sqrt(),
+            c: (GRAVITY / h).sqrt(),
             zmp_x: [-ZMP_HEEL * hl, ZMP_TOE * hl],
             zmp_y: [-ZMP_SIDE * hw, ZMP_SIDE * hw],
             reach,
