@@ -4,7 +4,9 @@
 //! JointTargets[k]. A StepPlan that misses its deadline (balance missing or
 //! late) is replaced by the in-process balance law: the paper's inner loop.
 //! Without an estimator or a balance process on the bus (one died and is
-//! being restarted) it does not wait for the plan at all.
+//! being restarted) it does not wait for the plan at all. While both run it
+//! sleeps on StepPlan[k] alone, which comes after Sensors[k]: one wake-up
+//! per cycle ([`Motion::next_sensors`]).
 //!
 //! Takeover: `--takeover` joins a running motion process as its hot-swap
 //! successor (see [`crate::handover`]); `--takeover-state JSON` restarts
@@ -30,6 +32,7 @@ use std::time::{Duration, Instant};
 use anyhow::{bail, Context};
 use capstep_balance::controller::Balance;
 use capstep_balance::params::Params as BalanceParams;
+use capstep_interfaces::bus::monotonic_ns;
 use capstep_interfaces::bus::node::{self, next_input};
 use capstep_interfaces::bus::{
     Bus, BusError, InstanceName, Publisher, Subscriber, Waiter, Wake, DEFAULT_INSTANCE,
@@ -119,8 +122,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     } = started?;
     let generation = core.generation();
     // The wait sets outlive every waiter: one for Handover, one for the
-    // running process's MotionState (shadowing), one for Sensors and StepPlan.
+    // running process's MotionState (shadowing), one for Sensors and
+    // StepPlan, one for StepPlan alone.
     let (hws, rws, ws) = (bus.waitset()?, bus.waitset()?, bus.waitset()?);
+    let pws = bus.waitset()?;
     let handover_waiter = hws.waiter(&[&ports.handover_sub])?;
     let mode = match (&running, args.standby) {
         (Some(running), None) => Mode::Shadowing(Shadowing {
@@ -147,6 +152,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let mut motion = Motion {
         ports: &ports,
         waiter: ws.waiter(&[&ports.sensors, &ports.plan])?,
+        plan_waiter: pws.waiter(&[&ports.plan])?,
         handover_waiter,
         core,
         generation,
@@ -156,12 +162,14 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         } else {
             args.lockstep_timeout
         }),
+        period: Duration::from_secs_f64(dt),
         v: [0.0; 3],
         late_plans: 0,
         nonfinite: 0,
         last_k: from,
         restarted_from: args.takeover_state.as_ref().and(from),
         received: Instant::now(),
+        last_stamp_ns: None,
         delay: DelayFaults::from_env().map_err(|e| anyhow::anyhow!(e))?,
     };
     tracing::info!(instance = %instance.as_str(), open_loop = params.open_loop, generation, "motion ready");
@@ -300,6 +308,8 @@ struct Motion<'a> {
     ports: &'a Ports,
     /// Woken by Sensors and StepPlan.
     waiter: Waiter<'a>,
+    /// Woken by StepPlan alone (see [`Motion::next_sensors`]).
+    plan_waiter: Waiter<'a>,
     /// Woken by Handover.
     handover_waiter: Waiter<'a>,
     core: MotionCore,
@@ -307,6 +317,8 @@ struct Motion<'a> {
     open_loop: bool,
     /// Longest wait for StepPlan[k].
     plan_wait: Duration,
+    /// The control period.
+    period: Duration,
     /// The velocity command in force.
     v: [f64; 3],
     late_plans: u64,
@@ -317,6 +329,8 @@ struct Motion<'a> {
     restarted_from: Option<u64>,
     /// When this cycle's Sensors arrived.
     received: Instant,
+    /// When the last Sensors were published (`header.stamp_ns`), if stamped.
+    last_stamp_ns: Option<u64>,
     /// A scenario's `delay` faults of this process.
     delay: DelayFaults,
 }
@@ -324,7 +338,7 @@ struct Motion<'a> {
 impl<'a> Motion<'a> {
     /// Runs cycles until a stop request or the end of a handover.
     fn run(&mut self, mut mode: Mode<'a>) -> anyhow::Result<()> {
-        while let Some(s) = next_input(&self.waiter, &self.ports.sensors)? {
+        while let Some(s) = self.next_sensors()? {
             match self.cycle(mode, &s)? {
                 ControlFlow::Continue(next) => mode = next,
                 ControlFlow::Break(()) => break,
@@ -333,11 +347,67 @@ impl<'a> Motion<'a> {
         Ok(())
     }
 
+    /// The next cycle's Sensors. While an estimator and a balance process
+    /// run, it sleeps on StepPlan alone until the plan's deadline: StepPlan[k]
+    /// comes after Sensors[k], so a wake-up by Sensors[k] would be a second
+    /// one per cycle, once the chain had run (the simulator notifies the
+    /// estimator first). Without the plan by then, it sleeps on Sensors.
+    fn next_sensors(&mut self) -> Result<Option<Sensors>, BusError> {
+        let sensors = &self.ports.sensors;
+        if let Some(due_ns) = self.plan_due_ns() {
+            sensors.clear_notifications()?;
+            loop {
+                if let Some(s) = sensors.try_recv()? {
+                    return Ok(Some(s));
+                }
+                let now = monotonic_ns();
+                if now >= due_ns || self.no_plan_coming() {
+                    break;
+                }
+                // Re-check the publishers every 10 ms: one that dies does
+                // not notify.
+                let slice = Duration::from_nanos(due_ns - now).min(Duration::from_millis(10));
+                match self.plan_waiter.wait(slice)? {
+                    Wake::Stop => return Ok(None),
+                    Wake::Timeout => {}
+                    // The plan came before its Sensors landed here (the
+                    // simulator was preempted while sending): wait for them.
+                    Wake::Ready => match sensors.try_recv()? {
+                        Some(s) => return Ok(Some(s)),
+                        None => break,
+                    },
+                }
+            }
+        }
+        next_input(&self.waiter, sensors)
+    }
+
+    /// The deadline of the next cycle's StepPlan, as [`monotonic_ns`], when
+    /// one is expected: the last Sensors' stamp, one period, and the plan's
+    /// wait. `None` open loop, after a restart, or without estimator or
+    /// balance.
+    fn plan_due_ns(&self) -> Option<u64> {
+        let stamp = self.last_stamp_ns?;
+        let restarting = self.restarted_from.is_some() && self.last_k == self.restarted_from;
+        if self.open_loop || restarting || self.no_plan_coming() {
+            return None;
+        }
+        let wait = self.plan_wait.as_nanos() as u64;
+        let period = self.period.as_nanos() as u64;
+        Some(stamp.saturating_add(period).saturating_add(wait))
+    }
+
+    /// No balance or no estimator process: no plan will come.
+    fn no_plan_coming(&self) -> bool {
+        self.ports.plan.publisher_count() == 0 || self.ports.state.publisher_count() == 0
+    }
+
     /// Cycle k: its inputs, the core's step, then what `mode` does with the
     /// output.
     fn cycle(&mut self, mode: Mode<'a>, s: &Sensors) -> anyhow::Result<Next<'a>> {
         let k = s.header.k;
         self.received = Instant::now();
+        self.last_stamp_ns = (s.header.stamp_ns > 0).then_some(s.header.stamp_ns);
         // History and a successor's start can repeat a cycle already handled.
         if self.last_k.is_some_and(|l| k <= l) {
             return Ok(ControlFlow::Continue(mode));
@@ -378,12 +448,11 @@ impl<'a> Motion<'a> {
                 foot_force: s.foot_force,
             }));
         }
-        let deadline = Instant::now()
-            + if first_after_restart {
-                Duration::ZERO
-            } else {
-                self.plan_wait
-            };
+        let deadline = if first_after_restart {
+            Instant::now()
+        } else {
+            self.plan_deadline(s)
+        };
         let (wake, plan) = self.wait_for_plan(k, deadline)?;
         if wake == Wake::Stop {
             return Ok(None);
@@ -403,6 +472,18 @@ impl<'a> Motion<'a> {
             v: self.v,
             foot_force: s.foot_force,
         }))
+    }
+
+    /// StepPlan[k]'s deadline: `plan_wait` after Sensors[k] were published
+    /// (or, unstamped, received).
+    fn plan_deadline(&self, s: &Sensors) -> Instant {
+        let stamp = s.header.stamp_ns;
+        let since = if stamp > 0 {
+            Duration::from_nanos(monotonic_ns().saturating_sub(stamp))
+        } else {
+            Duration::ZERO
+        };
+        Instant::now() + self.plan_wait.saturating_sub(since)
     }
 
     /// Waits for StepPlan[k] until `deadline`.

@@ -317,6 +317,17 @@ impl<T: Message> Subscriber<T> {
         }
     }
 
+    /// Consumes the pending notifications of the topic without blocking; its
+    /// messages stay. For a subscriber not always slept on: a later wait is
+    /// not woken by old notifications, and they do not pile up meanwhile.
+    pub fn clear_notifications(&self) -> Result<(), BusError> {
+        if let Some(l) = &self.listener {
+            l.try_wait(|_| {})
+                .map_err(|e| transfer_error::<T>(&self.instance, "clear notifications", e))?;
+        }
+        Ok(())
+    }
+
     /// Publishers currently connected to the topic (in any process).
     pub fn publisher_count(&self) -> usize {
         self.service.dynamic_config().number_of_publishers()
