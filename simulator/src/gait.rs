@@ -11,9 +11,13 @@
 //!   foot minus the exchange the motion layer planned one cycle before it
 //!   switched (its time then plus `MotionState::t_remaining`);
 //! - early contacts: exchanges more than one cycle before the plan;
-//! - the step-to-step spread of the ground-truth step time and lateral step.
+//! - the step-to-step spread of the ground-truth step time and lateral step;
+//! - how far the ground's CoP is from the plan's z in single support on the
+//!   plan's support foot: the paper's motion layer assumes "the resulting ZMP
+//!   will be near the desired ZMP" (§VIII); this measures it.
 
-use capstep_interfaces::messages::{MotionState, StepPlan, LAMBDA_LEFT_SUPPORT};
+use capstep_interfaces::messages::{GroundTruth, MotionState, StepPlan, LAMBDA_LEFT_SUPPORT};
+use capstep_model::angle::yaw as yaw_of;
 use serde::{Deserialize, Serialize};
 
 use crate::evaluate::{Evaluation, Footstep};
@@ -80,6 +84,22 @@ pub struct GaitSegment {
     /// Standard deviation of the lateral step |F_y| taken (ground truth)
     /// about each foot's own mean, m.
     pub step_y_std: Option<f64>,
+    /// The ground-truth CoP minus the plan's z in single support, in the
+    /// support sole's heading frame; `None` without such cycles (e.g. in a
+    /// report written before this field, `#[serde(default)]`).
+    #[serde(default)]
+    pub cop_minus_z: Option<CopError>,
+}
+
+/// The CoP's offset from the plan's z, m: x along the sole's heading, y
+/// towards the CoM's side of the sole (positive: between z and the CoM, so
+/// less lever than the plan's pendulum has).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct CopError {
+    pub mean: [f64; 2],
+    pub rms: [f64; 2],
+    /// Cycles counted.
+    pub cycles: usize,
 }
 
 /// One cycle as the gait sees it.
@@ -88,6 +108,8 @@ struct Cycle {
     t: f64,
     v: [f64; 3],
     z: Option<([f64; 2], [bool; 2])>,
+    /// CoP − z (see [`CopError`]), in single support on the plan's foot.
+    cop_err: Option<[f64; 2]>,
 }
 
 /// A support exchange of the motion layer.
@@ -119,17 +141,21 @@ impl GaitEvaluator {
         }
     }
 
-    /// Cycle `t` (s) under command `v`, with the balance layer's plan and the
-    /// motion layer's state of that cycle when they arrived.
+    /// Cycle `t` (s) under command `v`, with the ground truth, and the
+    /// balance layer's plan and the motion layer's state of that cycle when
+    /// they arrived.
     pub fn observe(
         &mut self,
         t: f64,
         v: [f64; 3],
+        truth: &GroundTruth,
         plan: Option<&StepPlan>,
         motion: Option<&MotionState>,
     ) {
-        let z = plan.filter(|p| p.valid).map(|p| (p.z, p.z_at_bound));
-        self.cycles.push(Cycle { t, v, z });
+        let plan = plan.filter(|p| p.valid);
+        let z = plan.map(|p| (p.z, p.z_at_bound));
+        let cop_err = plan.and_then(|p| cop_minus_z(truth, p));
+        self.cycles.push(Cycle { t, v, z, cop_err });
         let Some(m) = motion else { return };
         if let Some(prev) = self.last_motion {
             let dt = t - prev.header.t;
@@ -206,6 +232,13 @@ impl GaitEvaluator {
             n += 1.0;
         }
         let mean = |x: [f64; 2]| if n > 0.0 { x.map(|s| s / n) } else { [0.0; 2] };
+        let errs: Vec<[f64; 2]> = cycles.iter().filter_map(|c| c.cop_err).collect();
+        let m = errs.len() as f64;
+        let cop_minus_z = (!errs.is_empty()).then(|| CopError {
+            mean: [0, 1].map(|a| errs.iter().map(|e| e[a]).sum::<f64>() / m),
+            rms: [0, 1].map(|a| (errs.iter().map(|e| e[a] * e[a]).sum::<f64>() / m).sqrt()),
+            cycles: errs.len(),
+        });
         let exchanges: Vec<&Exchange> = self.exchanges.iter().filter(|e| counts(e.t)).collect();
         let errors: Vec<f64> = exchanges
             .iter()
@@ -233,8 +266,32 @@ impl GaitEvaluator {
             early_contacts: exchanges.iter().filter(|e| e.early).count(),
             step_time: spread(&times),
             step_y_std: spread(&widths).map(|s| s.std),
+            cop_minus_z,
         }
     }
+}
+
+/// The ground-truth CoP minus the plan's z (see [`CopError`]), when only the
+/// plan's support sole touches the ground.
+fn cop_minus_z(g: &GroundTruth, p: &StepPlan) -> Option<[f64; 2]> {
+    let foot = if p.lambda == LAMBDA_LEFT_SUPPORT {
+        0
+    } else {
+        1
+    };
+    if !g.contact[foot] || g.contact[1 - foot] {
+        return None;
+    }
+    let (s, c) = yaw_of(&g.foot_quat[foot]).sin_cos();
+    let f = g.foot_pos[foot];
+    // In the sole's heading frame: R(−yaw) (p − f).
+    let local = |p: [f64; 3]| {
+        let (dx, dy) = (p[0] - f[0], p[1] - f[1]);
+        [c * dx + s * dy, -s * dx + c * dy]
+    };
+    let (cop, com) = (local(g.cop), local(g.com));
+    let inward = if com[1] >= 0.0 { 1.0 } else { -1.0 };
+    Some([cop[0] - p.z[0], inward * (cop[1] - p.z[1])])
 }
 
 /// The touch-down of the exchange's new support foot nearest its plan, minus
@@ -343,6 +400,7 @@ mod tests {
             g.observe(
                 t,
                 [0.0; 3],
+                &GroundTruth::default(),
                 Some(&p),
                 Some(&motion(t, lambda, next - t - dt)),
             );
@@ -401,6 +459,57 @@ mod tests {
             .map(|i| (i % 2, 0.18 + 0.001 * (i % 4) as f64))
             .collect();
         assert!((spread(&y).unwrap().std - 0.001).abs() < 1e-12);
+    }
+
+    #[test]
+    fn the_cop_error_is_taken_in_the_support_soles_heading_frame_towards_the_com() {
+        // The left sole at (1, 2) turned 90°: its heading is +y of W, its
+        // left (+y of the sole) is −x of W. The CoM is 0.08 m to the sole's
+        // right (+x of W); the CoP 0.02 m ahead and 0.01 m to the right.
+        let (s, c) = (std::f64::consts::FRAC_PI_4).sin_cos();
+        let mut g = GroundTruth {
+            contact: [true, false],
+            com: [1.08, 2.0, 0.55],
+            cop: [1.01, 2.02, 0.0],
+            ..GroundTruth::default()
+        };
+        g.foot_pos[0] = [1.0, 2.0, 0.0];
+        g.foot_quat[0] = [c, 0.0, 0.0, s];
+        let p = plan([0.005, -0.004], [false; 2], LAMBDA_LEFT_SUPPORT, 0.2);
+        let e = cop_minus_z(&g, &p).unwrap();
+        // Ahead: 0.02 − 0.005. Sideways, in the sole frame the CoP is at
+        // y = −0.01 and the CoM at −0.08 (so inwards is −y): −(−0.01 + 0.004).
+        assert!((e[0] - 0.015).abs() < 1e-12, "{e:?}");
+        assert!((e[1] - 0.006).abs() < 1e-12, "{e:?}");
+        // Not counted in double support, nor on the other foot.
+        g.contact = [true, true];
+        assert_eq!(cop_minus_z(&g, &p), None);
+        g.contact = [false, true];
+        assert_eq!(cop_minus_z(&g, &p), None);
+        // Per segment: the mean and the rms of what was counted.
+        g.contact = [true, false];
+        let mut ev = GaitEvaluator::new(GaitConfig::default());
+        for k in 0..400 {
+            let t = k as f64 * 0.005;
+            g.cop[0] = if k % 2 == 0 { 1.01 } else { 1.03 };
+            ev.observe(t, [0.0; 3], &g, Some(&p), None);
+        }
+        let eval = Evaluation {
+            steps: 0,
+            velocity: vec![],
+            pushes: vec![],
+            footsteps: vec![],
+            flights: vec![],
+        };
+        let seg = &ev.finish(&eval, None)[0];
+        let ce = seg.cop_minus_z.unwrap();
+        assert_eq!(ce.cycles, 200);
+        // The CoP alternates 0.01 and 0.03 m to the sole's right, towards
+        // the CoM: y errors 0.006 and 0.026.
+        assert!((ce.mean[0] - 0.015).abs() < 1e-12, "{ce:?}");
+        assert!((ce.mean[1] - 0.016).abs() < 1e-12, "{ce:?}");
+        let rms_y = ((0.006f64.powi(2) + 0.026f64.powi(2)) / 2.0).sqrt();
+        assert!((ce.rms[1] - rms_y).abs() < 1e-12, "{ce:?}");
     }
 
     #[test]

@@ -646,7 +646,7 @@ impl Driver<'_, '_> {
         let motion = self.ports.motion.take_cycle(k).ok().flatten();
         self.tally
             .gait
-            .observe(t, v, plan.as_ref(), motion.as_ref());
+            .observe(t, v, &obs.truth, plan.as_ref(), motion.as_ref());
     }
 
     /// One control period of physics; non-finite targets are rejected and

@@ -11,8 +11,9 @@
 //! Three are not met yet, and are asserted at what the robot does today so
 //! that it does not get worse (BENCHMARKS.md, "The paper's gait"): mean |z_y|
 //! walking sideways and diagonally (17 % and 19 % of the bound), the step-time
-//! std (6.0 ms on the spot, 10.7 ms turning, against 5; touch-downs are seen
-//! at the 5 ms control cycle) and the lateral pushes (2, 1, 3 steps).
+//! std (4.9 ms on the spot, up to 9.9 ms walking, against 5; touch-downs are seen
+//! at the 5 ms control cycle) and the lateral pushes (3, 1, 2 steps). The true
+//! CoP's offset from z (`cop_minus_z`, target 0) is bounded at today's too.
 
 use std::path::{Path, PathBuf};
 
@@ -48,6 +49,12 @@ const STEP_TIME_STD: f64 = 0.012;
 /// 1).
 const LATERAL_STEPS: u64 = 3;
 
+/// Today's bounds on the true CoP's offset from z in single support, m: its
+/// mean on each axis (12–20 mm towards the CoM, 2–23 mm ahead today) and its
+/// RMS (up to 39 mm). The paper's motion layer assumes 0 (§VIII).
+const COP_MEAN: f64 = 0.025;
+const COP_RMS: f64 = 0.045;
+
 /// Targets 1 and 2 on one segment of the report's `gait`.
 fn assert_walks_its_plan(seg: &Value) {
     let p = Params::default();
@@ -79,6 +86,12 @@ fn assert_walks_its_plan(seg: &Value) {
         "step time: {what}"
     );
     assert!(f(&seg["step_y_std"]) <= 0.003, "lateral step: {what}");
+    let cop = &seg["cop_minus_z"];
+    assert!(cop["cycles"].as_u64() >= Some(200), "CoP cycles: {what}");
+    for a in 0..2 {
+        assert!(f(&cop["mean"][a]).abs() <= COP_MEAN, "CoP − z: {what}");
+        assert!(f(&cop["rms"][a]) <= COP_RMS, "CoP − z: {what}");
+    }
 }
 
 /// Runs `scenarios/<file>` without a fall and asserts targets 1 and 2 on
