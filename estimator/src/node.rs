@@ -23,12 +23,16 @@ pub struct Args {
     /// The robot description (URDF); the builtin robot without it.
     #[arg(long)]
     pub robot: Option<std::path::PathBuf>,
+    /// The robot config completing `--robot` (`capstep robot --config`).
+    #[arg(long, requires = "robot")]
+    pub robot_config: Option<std::path::PathBuf>,
 }
 
 /// Runs the estimator process until stopped (SIGINT/SIGTERM).
 pub fn run(args: Args) -> anyhow::Result<()> {
     let params: Params = params_from_json(args.params_json.as_deref()).context("--params-json")?;
-    let robot = Robot::from_arg(args.robot.as_deref()).map_err(|e| anyhow!("--robot: {e}"))?;
+    let robot = Robot::from_args(args.robot.as_deref(), args.robot_config.as_deref())
+        .map_err(|e| anyhow!("--robot: {e}"))?;
     let mut estimator =
         Estimator::new(robot, params).map_err(|e| anyhow!("estimator params: {e}"))?;
     let delay = DelayFaults::from_env().map_err(|e| anyhow!(e))?;

@@ -73,6 +73,9 @@ pub struct Args {
     /// The robot description (URDF); the builtin robot without it.
     #[arg(long)]
     pub robot: Option<std::path::PathBuf>,
+    /// The robot config completing `--robot` (`capstep robot --config`).
+    #[arg(long, requires = "robot")]
+    pub robot_config: Option<std::path::PathBuf>,
     /// Hot-swap successor: initialize from the running motion process's
     /// MotionState, shadow it, and take over at a cycle boundary.
     #[arg(long)]
@@ -251,7 +254,8 @@ fn start(
     balance: Balance,
     dt: f64,
 ) -> anyhow::Result<Start> {
-    let robot = Robot::from_arg(args.robot.as_deref()).context("--robot")?;
+    let robot =
+        Robot::from_args(args.robot.as_deref(), args.robot_config.as_deref()).context("--robot")?;
     let (s, running) = if let Some(json) = &args.takeover_state {
         let s: MotionState = serde_json::from_str(json).context("--takeover-state")?;
         tracing::info!(

@@ -57,6 +57,9 @@ impl SensorNoise {
 pub struct SimConfig {
     /// The robot description (URDF) loaded with rapier3d-urdf.
     pub urdf: PathBuf,
+    /// The robot config completing the URDF (`capstep robot --config`): its
+    /// `[foot]` box is the sole where the URDF's foot has a mesh.
+    pub robot_config: Option<PathBuf>,
     /// Physics rate, Hz.
     pub physics_hz: f64,
     /// Control rate (one cycle k per control period), Hz. The control period
@@ -105,6 +108,7 @@ impl Default for SimConfig {
     fn default() -> Self {
         Self {
             urdf: capstep_model_urdf(),
+            robot_config: None,
             physics_hz: 1000.0,
             control_hz: 100.0,
             kp: 400.0,

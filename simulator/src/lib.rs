@@ -11,6 +11,7 @@ pub mod evaluate;
 pub mod gait;
 pub mod logger_watch;
 pub mod measure;
+pub mod meshes;
 #[cfg(feature = "node")]
 pub mod node;
 pub mod noise;

@@ -83,7 +83,15 @@ impl World {
                 .contact_skin(0.0),
             ..Default::default()
         };
-        let (robot, urdf) = load(&cfg.urdf, options)?;
+        // The leg joints as the robot model finds them (by their axes).
+        let config = match &cfg.robot_config {
+            Some(p) => capstep_model::robot::RobotConfig::load(p)
+                .map_err(|e| SimError::Robot(e.to_string()))?,
+            None => Default::default(),
+        };
+        let model = capstep_model::robot::Robot::from_urdf_file_with(&cfg.urdf, &config)
+            .map_err(|e| SimError::Robot(e.to_string()))?;
+        let (robot, urdf) = load(&cfg.urdf, options, &model, config.foot.as_ref())?;
         // The loader's joints keep the order of the URDF's (minus merged ones);
         // name each by the URDF joint it was built from.
         let joint_names: Vec<String> = robot
@@ -102,9 +110,6 @@ impl World {
         let mut foot_bodies = Vec::with_capacity(2);
         let mut trunk = None;
         let mut hips = Vec::new();
-        // The leg joints as the robot model finds them (by their axes).
-        let model = capstep_model::robot::Robot::from_urdf_file(&cfg.urdf)
-            .map_err(|e| SimError::Robot(e.to_string()))?;
         for side in capstep_model::robot::Side::BOTH {
             for (name, joint) in LegJoints::NAMES.iter().zip(&model.leg(side).joints) {
                 let full = joint.name.clone();
@@ -248,12 +253,25 @@ impl World {
     }
 }
 
+/// Loads the URDF at `path`, its collision meshes replaced by boxes
+/// ([`crate::meshes`]; `foot` is the robot config's sole box), each with a
+/// warning.
 fn load(
     path: &Path,
     options: UrdfLoaderOptions,
+    model: &capstep_model::robot::Robot,
+    foot: Option<&capstep_model::robot::FootBox>,
 ) -> Result<(UrdfRobot, rapier3d_urdf::urdf_rs::Robot), SimError> {
-    UrdfRobot::from_file(path, options, None)
-        .map_err(|e| SimError::Robot(format!("cannot load {}: {e:#}", path.display())))
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| SimError::Robot(format!("cannot read {}: {e}", path.display())))?;
+    let mut urdf = rapier3d_urdf::urdf_rs::read_from_string(&text)
+        .map_err(|e| SimError::Robot(format!("cannot load {}: {e:#}", path.display())))?;
+    let feet = capstep_model::robot::Side::BOTH.map(|s| model.leg(s).links[5].name.as_str());
+    for w in crate::meshes::replace_meshes(&mut urdf, &feet, foot) {
+        tracing::warn!("{}: {w}", path.display());
+    }
+    let dir = path.parent().unwrap_or_else(|| Path::new("."));
+    Ok((UrdfRobot::from_robot(&urdf, options, dir), urdf))
 }
 
 /// The sole of a foot body: its (single) box collider's bottom face.

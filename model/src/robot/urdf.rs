@@ -36,6 +36,8 @@ pub enum RobotError {
     Parse { origin: String, message: String },
     #[error("robot description {origin}: {what}")]
     Invalid { origin: String, what: String },
+    #[error("{0}")]
+    Config(#[from] capstep_interfaces::config::ConfigError),
 }
 
 /// Tolerance on the structural checks (axes, zero offsets, equal feet), m or rad.
@@ -58,7 +60,20 @@ impl Robot {
 
     /// The robot of a node's `--robot PATH`, or the builtin one without it.
     pub fn from_arg(path: Option<&Path>) -> Result<Robot, RobotError> {
-        path.map_or_else(|| Ok(Robot::builtin()), Robot::from_urdf_file)
+        Robot::from_args(path, None)
+    }
+
+    /// The robot of a node's `--robot PATH [--robot-config CONFIG]`, or the
+    /// builtin one without a path.
+    pub fn from_args(path: Option<&Path>, config: Option<&Path>) -> Result<Robot, RobotError> {
+        let Some(path) = path else {
+            return Ok(Robot::builtin());
+        };
+        let config = match config {
+            Some(c) => RobotConfig::load(c)?,
+            None => RobotConfig::default(),
+        };
+        Robot::from_urdf_file_with(path, &config)
     }
 
     /// Reads and checks the URDF file at `path`.

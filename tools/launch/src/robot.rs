@@ -7,7 +7,9 @@
 //! dimensional keys are scaled by dynamic similarity with the standing CoM
 //! heights' ratio λ = h / h₀ and the masses' ratio μ: lengths × λ, times and
 //! speeds × √λ, rates × 1/√λ, forces × μ, servo gains × μ λ (kp) and μ λ^1.5
-//! (kd). The estimator, motion and logger get `--robot URDF`.
+//! (kd). The estimator, motion and logger get `--robot URDF`; with a robot
+//! config, they also get `--robot-config F` and the simulator its
+//! `robot_config`, so that every process loads the same robot.
 
 use std::path::Path;
 
@@ -73,6 +75,9 @@ const RULES: &[(&str, &str, Rule)] = &[
 
 /// The processes that take `--robot URDF`.
 const TAKE_ROBOT: [&str; 3] = ["estimator", "motion", "logger"];
+/// The processes that also take `--robot-config F` (the logger attaches it
+/// to the log beside the URDF, for replay).
+const TAKE_CONFIG: [&str; 3] = ["estimator", "motion", "logger"];
 
 /// Retargets `cfg` (written for the builtin robot) to the robot of `urdf`.
 pub fn retarget(
@@ -99,10 +104,14 @@ pub fn retarget(
         Damping => mu * lambda.powf(1.5),
         Derived(_) => 1.0,
     };
-    let path = std::fs::canonicalize(urdf)
-        .unwrap_or_else(|_| urdf.to_owned())
-        .display()
-        .to_string();
+    let absolute = |p: &Path| {
+        std::fs::canonicalize(p)
+            .unwrap_or_else(|_| p.to_owned())
+            .display()
+            .to_string()
+    };
+    let path = absolute(urdf);
+    let config_path = robot_config.map(absolute);
     for p in cfg.processes.iter_mut() {
         let params = p.params.get_or_insert_with(|| json!({}));
         let Some(table) = params.as_object_mut() else {
@@ -110,6 +119,9 @@ pub fn retarget(
         };
         if p.name == "simulator" {
             table.insert("urdf".into(), json!(path));
+            if let Some(c) = &config_path {
+                table.insert("robot_config".into(), json!(c));
+            }
         }
         for (_, key, rule) in RULES.iter().filter(|(n, _, _)| *n == p.name) {
             match rule {
@@ -126,6 +138,9 @@ pub fn retarget(
         // A process with its own `program` keeps its command line.
         if p.program.is_none() && TAKE_ROBOT.contains(&p.name.as_str()) {
             p.args.extend(["--robot".to_owned(), path.clone()]);
+            if let (Some(c), true) = (&config_path, TAKE_CONFIG.contains(&p.name.as_str())) {
+                p.args.extend(["--robot-config".to_owned(), c.clone()]);
+            }
         }
     }
     Ok(to)
@@ -182,6 +197,41 @@ mod tests {
             .ends_with("robot.urdf"));
         let motion = cfg.processes.iter().find(|p| p.name == "motion").unwrap();
         assert_eq!(motion.args[0], "--robot");
+    }
+
+    #[test]
+    fn a_robot_config_reaches_every_process_that_loads_the_robot() {
+        let dir = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../.."));
+        let text = std::fs::read_to_string(dir.join("launch.toml")).unwrap();
+        let mut cfg = LaunchConfig::parse("launch.toml", dir, &text).unwrap();
+        let tmp = std::env::temp_dir().join(format!("capstep-rc-{}.toml", std::process::id()));
+        std::fs::write(
+            &tmp,
+            "[foot]\nsize = [0.2, 0.1, 0.03]\ncentre = [0.02, 0.0, -0.035]\n",
+        )
+        .unwrap();
+        retarget(&mut cfg, &dir.join("model/robot.urdf"), Some(&tmp)).unwrap();
+        let want = std::fs::canonicalize(&tmp).unwrap().display().to_string();
+        let _ = std::fs::remove_file(&tmp);
+        for p in &cfg.processes {
+            let args = &p.args;
+            let at = args.iter().position(|a| a == "--robot-config");
+            match p.name.as_str() {
+                "estimator" | "motion" | "logger" => {
+                    assert_eq!(
+                        at.map(|i| &args[i + 1]),
+                        Some(&want),
+                        "{}: {args:?}",
+                        p.name
+                    )
+                }
+                "simulator" => {
+                    let params = p.params.as_ref().unwrap();
+                    assert_eq!(params["robot_config"], json!(want));
+                }
+                _ => assert_eq!(at, None, "{}", p.name),
+            }
+        }
     }
 
     #[test]

@@ -114,6 +114,10 @@ pub struct Args {
     /// The robot description (URDF) of the run; the builtin robot without it.
     #[arg(long)]
     pub robot: Option<PathBuf>,
+    /// The robot config completing `--robot`; attached to the log as
+    /// `robot.toml` beside `robot.urdf`.
+    #[arg(long, requires = "robot")]
+    pub robot_config: Option<PathBuf>,
     /// Serve every topic live over the Foxglove WebSocket protocol on HOST:PORT.
     #[arg(long, value_name = "HOST:PORT")]
     pub foxglove: Option<String>,
@@ -281,11 +285,26 @@ pub fn run(args: Args, read_launch: meta::LaunchReader) -> anyhow::Result<ExitCo
     // Restarts and swaps, as the launcher saw them: they mark the gaps.
     let events = bus.polled_subscriber::<capstep_interfaces::ProcessEvent>()?;
     let specs = channels::all()?;
+    let config_text = match &args.robot_config {
+        Some(p) => Some(
+            std::fs::read_to_string(p)
+                .with_context(|| format!("--robot-config {}", p.display()))?,
+        ),
+        None => None,
+    };
     let (robot, urdf_text) = match &args.robot {
         Some(p) => {
             let text =
                 std::fs::read_to_string(p).with_context(|| format!("--robot {}", p.display()))?;
-            let r = Robot::from_urdf_str(&text, &p.display().to_string()).context("--robot")?;
+            let config = match (&args.robot_config, &config_text) {
+                (Some(p), Some(t)) => {
+                    capstep_model::robot::RobotConfig::parse(&p.display().to_string(), t)
+                        .context("--robot-config")?
+                }
+                _ => Default::default(),
+            };
+            let r = Robot::from_urdf_str_with(&text, &p.display().to_string(), &config)
+                .context("--robot")?;
             (r, text)
         }
         None => (
@@ -294,7 +313,13 @@ pub fn run(args: Args, read_launch: meta::LaunchReader) -> anyhow::Result<ExitCo
         ),
     };
     let file = match &args.log {
-        Some(p) => match LogWriter::create_for(p, &facts.records(), &specs, &urdf_text) {
+        Some(p) => match LogWriter::create_for(
+            p,
+            &facts.records(),
+            &specs,
+            &urdf_text,
+            config_text.as_deref(),
+        ) {
             Ok(w) => Some(w),
             Err(e) if writer::is_disk_full(&e) => {
                 eprintln!("capstep: error: {e:#}");

@@ -99,16 +99,24 @@ impl LogWriter {
         metadata: &[mcap::records::Metadata],
         channels: &[ChannelSpec],
     ) -> anyhow::Result<Self> {
-        Self::create_for(path, metadata, channels, capstep_model::robot::DEFAULT_URDF)
+        Self::create_for(
+            path,
+            metadata,
+            channels,
+            capstep_model::robot::DEFAULT_URDF,
+            None,
+        )
     }
 
     /// Like [`LogWriter::create`], with `urdf` as the attached robot
-    /// description (`launch --robot`).
+    /// description (`launch --robot`) and `config` as its attached robot
+    /// config (`robot.toml`, `--robot-config`).
     pub fn create_for(
         path: &Path,
         metadata: &[mcap::records::Metadata],
         channels: &[ChannelSpec],
         urdf: &str,
+        config: Option<&str>,
     ) -> anyhow::Result<Self> {
         let file =
             File::create(path).with_context(|| format!("cannot create {}", path.display()))?;
@@ -134,6 +142,15 @@ impl LogWriter {
             media_type: "application/xml".into(),
             data: std::borrow::Cow::Borrowed(urdf.as_bytes()),
         })?;
+        if let Some(c) = config {
+            w.attach(&mcap::Attachment {
+                log_time: 0,
+                create_time: 0,
+                name: "robot.toml".into(),
+                media_type: "application/toml".into(),
+                data: std::borrow::Cow::Borrowed(c.as_bytes()),
+            })?;
+        }
         let mut ids = HashMap::new();
         let mut schemas: HashMap<(String, Vec<u8>), u16> = HashMap::new();
         for c in channels {

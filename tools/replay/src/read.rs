@@ -53,6 +53,8 @@ pub struct Log {
     pub damage: Option<Damage>,
     /// The attached robot description (`robot.urdf`), if any.
     pub urdf: Option<String>,
+    /// The attached robot config (`robot.toml`, `launch --robot-config`).
+    pub robot_config: Option<String>,
 }
 
 const MAGIC: &[u8] = b"\x89MCAP0\r\n";
@@ -85,6 +87,7 @@ impl Log {
             channels: BTreeMap::new(),
             damage: None,
             urdf: None,
+            robot_config: None,
         };
         let mut schemas: BTreeMap<u16, (String, String, Vec<u8>)> = BTreeMap::new();
         let mut topic_of: BTreeMap<u16, String> = BTreeMap::new();
@@ -165,6 +168,9 @@ impl Log {
                 }
                 Record::Attachment { header, data, .. } if header.name == "robot.urdf" => {
                     log.urdf = Some(String::from_utf8_lossy(&data).into_owned());
+                }
+                Record::Attachment { header, data, .. } if header.name == "robot.toml" => {
+                    log.robot_config = Some(String::from_utf8_lossy(&data).into_owned());
                 }
                 Record::DataEnd(_) | Record::Footer(_) => {
                     ended = true;

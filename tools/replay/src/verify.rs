@@ -109,12 +109,19 @@ fn by_k<T: HasHeader + Copy>(v: &[T]) -> HashMap<u64, T> {
 }
 
 /// Runs the verification; `repeat` ≥ 1 passes for the throughput measurement.
-/// The robot the log was recorded with: its attached `robot.urdf` (the
-/// builtin robot when it has none, as logs before `launch --robot`).
+/// The robot the log was recorded with: its attached `robot.urdf`, with its
+/// `robot.toml` if attached (the builtin robot when it has none, as logs
+/// before `launch --robot`).
 fn recorded_robot(log: &Log) -> anyhow::Result<Robot> {
     match log.urdf.as_deref() {
         Some(text) if text != capstep_model::robot::DEFAULT_URDF => {
-            Robot::from_urdf_str(text, "the log's robot.urdf").map_err(|e| anyhow::anyhow!("{e}"))
+            let config = match log.robot_config.as_deref() {
+                Some(c) => capstep_model::robot::RobotConfig::parse("the log's robot.toml", c)
+                    .map_err(|e| anyhow::anyhow!("{e}"))?,
+                None => Default::default(),
+            };
+            Robot::from_urdf_str_with(text, "the log's robot.urdf", &config)
+                .map_err(|e| anyhow::anyhow!("{e}"))
         }
         _ => Ok(Robot::builtin()),
     }
