@@ -375,8 +375,16 @@ fn the_built_in_launch_file_lists_every_layer_parameter() {
         k
     };
     // Rates come from the global settings; paths and poses default to the
-    // shared robot model, and the torque limit to each joint's URDF effort.
-    let not_listed = ["control_hz", "physics_hz", "urdf", "standing", "effort"];
+    // shared robot model (`launch --robot` sets `urdf` and `robot_config`),
+    // and the torque limit to each joint's URDF effort.
+    let not_listed = [
+        "control_hz",
+        "physics_hz",
+        "urdf",
+        "robot_config",
+        "standing",
+        "effort",
+    ];
     let mut sim = keys_of::<capstep_simulator::SimConfig>();
     sim.retain(|k| !not_listed.contains(&k.as_str()));
     let want = [
