@@ -365,14 +365,15 @@ impl<'a> Motion<'a> {
                     return Ok(Some(s));
                 }
                 let now = monotonic_ns();
-                if now >= due_ns || self.no_plan_coming() {
+                if now >= due_ns {
                     break;
                 }
-                // Re-check the publishers every 10 ms: one that dies does
-                // not notify.
+                // Re-check the publishers every 10 ms (`plan_due_ns` checked
+                // them before the first wait): one that dies does not notify.
                 let slice = Duration::from_nanos(due_ns - now).min(Duration::from_millis(10));
                 match self.plan_waiter.wait(slice)? {
                     Wake::Stop => return Ok(None),
+                    Wake::Timeout if self.no_plan_coming() => break,
                     Wake::Timeout => {}
                     // The plan came before its Sensors landed here (the
                     // simulator was preempted while sending): wait for them.

@@ -83,15 +83,27 @@ impl World {
                 .contact_skin(0.0),
             ..Default::default()
         };
-        // The leg joints as the robot model finds them (by their axes).
-        let config = match &cfg.robot_config {
-            Some(p) => capstep_model::robot::RobotConfig::load(p)
-                .map_err(|e| SimError::Robot(e.to_string()))?,
-            None => Default::default(),
-        };
-        let model = capstep_model::robot::Robot::from_urdf_file_with(&cfg.urdf, &config)
+        // The file read once, for the robot model (which finds the leg
+        // joints by their axes) and for rapier.
+        let config = capstep_model::robot::RobotConfig::from_arg(cfg.robot_config.as_deref())
             .map_err(|e| SimError::Robot(e.to_string()))?;
-        let (robot, urdf) = load(&cfg.urdf, options, &model, config.foot.as_ref())?;
+        let path = &cfg.urdf;
+        let text = std::fs::read_to_string(path).map_err(|source| {
+            SimError::Robot(
+                capstep_model::robot::RobotError::Io {
+                    path: path.clone(),
+                    source,
+                }
+                .to_string(),
+            )
+        })?;
+        let model = capstep_model::robot::Robot::from_urdf_str_with(
+            &text,
+            &path.display().to_string(),
+            &config,
+        )
+        .map_err(|e| SimError::Robot(e.to_string()))?;
+        let (robot, urdf) = load(path, &text, options, &model, config.foot.as_ref())?;
         // The loader's joints keep the order of the URDF's (minus merged ones);
         // name each by the URDF joint it was built from.
         let joint_names: Vec<String> = robot
@@ -253,18 +265,17 @@ impl World {
     }
 }
 
-/// Loads the URDF at `path`, its collision meshes replaced by boxes
-/// ([`crate::meshes`]; `foot` is the robot config's sole box), each with a
-/// warning.
+/// Loads the URDF `text` of the file at `path`, its collision meshes
+/// replaced by boxes ([`crate::meshes`]; `foot` is the robot config's sole
+/// box), each with a warning.
 fn load(
     path: &Path,
+    text: &str,
     options: UrdfLoaderOptions,
     model: &capstep_model::robot::Robot,
     foot: Option<&capstep_model::robot::FootBox>,
 ) -> Result<(UrdfRobot, rapier3d_urdf::urdf_rs::Robot), SimError> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| SimError::Robot(format!("cannot read {}: {e}", path.display())))?;
-    let mut urdf = rapier3d_urdf::urdf_rs::read_from_string(&text)
+    let mut urdf = rapier3d_urdf::urdf_rs::read_from_string(text)
         .map_err(|e| SimError::Robot(format!("cannot load {}: {e:#}", path.display())))?;
     let feet = capstep_model::robot::Side::BOTH.map(|s| model.leg(s).links[5].name.as_str());
     for w in crate::meshes::replace_meshes(&mut urdf, &feet, foot) {

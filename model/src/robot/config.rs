@@ -43,6 +43,11 @@ pub struct FootBox {
 }
 
 impl RobotConfig {
+    /// The robot config of a `--robot-config PATH`, or none (the default).
+    pub fn from_arg(path: Option<&Path>) -> Result<Self, ConfigError> {
+        path.map_or_else(|| Ok(Self::default()), Self::load)
+    }
+
     /// Reads a robot config file; errors name `path` as given.
     pub fn load(path: &Path) -> Result<Self, ConfigError> {
         let (file, text) = capstep_interfaces::config::read_file(path, "the robot config")?;

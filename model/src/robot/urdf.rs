@@ -69,11 +69,7 @@ impl Robot {
         let Some(path) = path else {
             return Ok(Robot::builtin());
         };
-        let config = match config {
-            Some(c) => RobotConfig::load(c)?,
-            None => RobotConfig::default(),
-        };
-        Robot::from_urdf_file_with(path, &config)
+        Robot::from_urdf_file_with(path, &RobotConfig::from_arg(config)?)
     }
 
     /// Reads and checks the URDF file at `path`.

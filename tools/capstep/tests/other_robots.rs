@@ -7,6 +7,7 @@
 
 mod common;
 
+use std::path::Path;
 use std::process::{Command, Stdio};
 
 use serde_json::Value;
@@ -15,49 +16,71 @@ use common::EXE;
 
 const REPO: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../..");
 
-/// The run's report, and the verdicts of `replay --verify` of the estimator
-/// and motion on its log (the log carries the robot's URDF).
-fn run(robot: &str, scenario: &str) -> (Value, Vec<String>) {
-    let d = common::dir(&format!("robot-{robot}"));
+/// `capstep launch --lockstep --robot URDF [--robot-config F]` on
+/// `scenarios/robots/<scenario>.toml`, logged, in the scratch directory `d`:
+/// the exit code, stderr, and the report (`Null` without one).
+fn launch(
+    d: &Path,
+    tag: &str,
+    urdf: &Path,
+    config: Option<&Path>,
+    scenario: &str,
+) -> (Option<i32>, String, Value) {
     let rep = d.join("report.json");
-    let log = d.join("run.mcap");
-    let o = Command::new(EXE)
-        .current_dir(&d)
+    let mut c = Command::new(EXE);
+    c.current_dir(d)
         .args(["launch", "--lockstep", "--robot"])
-        .arg(format!("{REPO}/model/robot_{robot}.urdf"))
+        .arg(urdf)
         .arg("--scenario")
         .arg(format!("{REPO}/scenarios/robots/{scenario}.toml"))
         .args([
             "--instance",
-            &format!("robots-{robot}-{}", std::process::id()),
+            &format!("robots-{tag}-{}", std::process::id()),
         ])
         .arg("--report")
         .arg(&rep)
         .arg("--log")
-        .arg(&log)
-        .stdin(Stdio::null())
+        .arg(d.join("run.mcap"))
+        .stdin(Stdio::null());
+    if let Some(f) = config {
+        c.arg("--robot-config").arg(f);
+    }
+    let o = c.output().unwrap();
+    let r = std::fs::read_to_string(&rep)
+        .ok()
+        .and_then(|t| serde_json::from_str(&t).ok())
+        .unwrap_or(Value::Null);
+    (
+        o.status.code(),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+        r,
+    )
+}
+
+/// `replay --verify layer` of the log `launch` wrote in `d`: asserts exit 0,
+/// and returns its output.
+fn verify(d: &Path, layer: &str) -> String {
+    let o = Command::new(EXE)
+        .arg("replay")
+        .arg(d.join("run.mcap"))
+        .args(["--verify", layer])
         .output()
         .unwrap();
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert_eq!(o.status.code(), Some(0), "{robot}: {err}");
+    let out = String::from_utf8_lossy(&o.stdout).into_owned() + &String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(0), "{layer}: {out}");
+    out
+}
+
+/// The run's report, and the verdicts of `replay --verify` of the estimator
+/// and motion on its log (the log carries the robot's URDF).
+fn run(robot: &str, scenario: &str) -> (Value, Vec<String>) {
+    let d = common::dir(&format!("robot-{robot}"));
+    let urdf = format!("{REPO}/model/robot_{robot}.urdf");
+    let (code, err, r) = launch(&d, robot, Path::new(&urdf), None, scenario);
+    assert_eq!(code, Some(0), "{robot}: {err}");
     assert!(err.contains(&format!("robot capstep_{robot}")), "{err}");
-    let r: Value = serde_json::from_str(&std::fs::read_to_string(&rep).unwrap()).unwrap();
     let verdicts = ["estimator", "motion"]
-        .map(|layer| {
-            let o = Command::new(EXE)
-                .arg("replay")
-                .arg(&log)
-                .args(["--verify", layer])
-                .output()
-                .unwrap();
-            assert_eq!(
-                o.status.code(),
-                Some(0),
-                "{layer}: {}",
-                String::from_utf8_lossy(&o.stderr)
-            );
-            String::from_utf8_lossy(&o.stdout).into_owned() + &String::from_utf8_lossy(&o.stderr)
-        })
+        .map(|layer| verify(&d, layer))
         .to_vec();
     let _ = std::fs::remove_dir_all(&d);
     (r, verdicts)
@@ -113,54 +136,22 @@ fn the_large_offset_hip_robot_walks() {
     assert!(r["footsteps"].as_array().unwrap().len() >= 12, "{r}");
 }
 
-/// `capstep launch --lockstep --robot URDF [--robot-config F]` of the large
-/// robot's short walk, logged: the exit code, stderr and the report, and the
-/// verdict of `replay --verify motion` on the log (when it ran).
+/// The large robot's short walk (`launch`): the exit code, stderr, the
+/// report, and the output of `replay --verify motion` when it ran.
 fn launch_large(
     tag: &str,
-    urdf: &std::path::Path,
-    config: Option<&std::path::Path>,
-) -> (i32, String, Value) {
+    urdf: &Path,
+    config: Option<&Path>,
+) -> (Option<i32>, String, Value, String) {
     let d = common::dir(&format!("robot-{tag}"));
-    let rep = d.join("report.json");
-    let log = d.join("run.mcap");
-    let mut c = Command::new(EXE);
-    c.current_dir(&d)
-        .args(["launch", "--lockstep", "--robot"])
-        .arg(urdf)
-        .arg("--scenario")
-        .arg(format!("{REPO}/scenarios/robots/large-walk.toml"))
-        .args([
-            "--instance",
-            &format!("robots-{tag}-{}", std::process::id()),
-        ])
-        .arg("--report")
-        .arg(&rep)
-        .arg("--log")
-        .arg(&log)
-        .stdin(Stdio::null());
-    if let Some(f) = config {
-        c.arg("--robot-config").arg(f);
-    }
-    let o = c.output().unwrap();
-    let err = String::from_utf8_lossy(&o.stderr).into_owned();
-    let r = std::fs::read_to_string(&rep)
-        .ok()
-        .and_then(|t| serde_json::from_str(&t).ok())
-        .unwrap_or(Value::Null);
-    let verdict = if log.exists() && o.status.success() {
-        let v = Command::new(EXE)
-            .arg("replay")
-            .arg(&log)
-            .args(["--verify", "motion"])
-            .output()
-            .unwrap();
-        String::from_utf8_lossy(&v.stdout).into_owned() + &String::from_utf8_lossy(&v.stderr)
+    let (code, err, r) = launch(&d, tag, urdf, config, "large-walk");
+    let verdict = if code == Some(0) {
+        verify(&d, "motion")
     } else {
         String::new()
     };
     let _ = std::fs::remove_dir_all(&d);
-    (o.status.code().unwrap_or(-1), err + &verdict, r)
+    (code, err, r, verdict)
 }
 
 /// A URDF as published: every collision shape a mesh that capstep does not
@@ -199,26 +190,26 @@ fn a_robot_with_collision_meshes_and_a_foot_box_in_its_config_walks_as_with_boxe
     )
     .unwrap();
     // Without the config the feet have no sole: refused, the foot named.
-    let (code, err, _) = launch_large("meshes-noconfig", &urdf, None);
-    assert_eq!(code, 2, "{err}");
+    let (code, err, _, _) = launch_large("meshes-noconfig", &urdf, None);
+    assert_eq!(code, Some(2), "{err}");
     assert!(
         err.contains("l_foot_link") || err.contains("r_foot_link"),
         "{err}"
     );
-    let (code, err, r) = launch_large("meshes", &urdf, Some(&config));
-    assert_eq!(code, 0, "{err}");
+    let (code, err, r, verdict) = launch_large("meshes", &urdf, Some(&config));
+    assert_eq!(code, Some(0), "{err}");
     assert!(
         err.contains("collision mesh") && err.contains("fitted to the link's inertia"),
         "{err}"
     );
     assert!(err.contains("the robot config's [foot]"), "{err}");
-    assert!(err.contains("identical"), "replay --verify motion: {err}");
-    let (code, err, plain) = launch_large(
-        "boxes",
-        std::path::Path::new(&format!("{REPO}/model/robot_large.urdf")),
-        None,
+    assert!(
+        verdict.contains("identical"),
+        "replay --verify motion: {verdict}"
     );
-    assert_eq!(code, 0, "{err}");
+    let plain_urdf = format!("{REPO}/model/robot_large.urdf");
+    let (code, err, plain, _) = launch_large("boxes", Path::new(&plain_urdf), None);
+    assert_eq!(code, Some(0), "{err}");
     assert_eq!(r["fell"], false, "{r}");
     assert!(r["footsteps"].as_array().unwrap().len() >= 12, "{r}");
     assert_eq!(r["footsteps"], plain["footsteps"]);

@@ -129,26 +129,23 @@ impl LogWriter {
             .library(format!("capstep {}", env!("CARGO_PKG_VERSION")))
             .create(BufWriter::new(file))
             .context("start the MCAP file")?;
-        // Metadata and the attachment first: writing either closes the open
+        // Metadata and the attachments first: writing either closes the open
         // chunk, and a chunk of schemas and channels alone (no message, so no
         // message index) is what Foxglove Studio 1.48 refuses to open.
         for m in metadata {
             w.write_metadata(m)?;
         }
-        w.attach(&mcap::Attachment {
-            log_time: 0,
-            create_time: 0,
-            name: "robot.urdf".into(),
-            media_type: "application/xml".into(),
-            data: std::borrow::Cow::Borrowed(urdf.as_bytes()),
-        })?;
-        if let Some(c) = config {
+        let config = config.map(|c| ("robot.toml", "application/toml", c));
+        for (name, media_type, text) in [("robot.urdf", "application/xml", urdf)]
+            .into_iter()
+            .chain(config)
+        {
             w.attach(&mcap::Attachment {
                 log_time: 0,
                 create_time: 0,
-                name: "robot.toml".into(),
-                media_type: "application/toml".into(),
-                data: std::borrow::Cow::Borrowed(c.as_bytes()),
+                name: name.into(),
+                media_type: media_type.into(),
+                data: std::borrow::Cow::Borrowed(text.as_bytes()),
             })?;
         }
         let mut ids = HashMap::new();
