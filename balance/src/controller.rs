@@ -25,7 +25,8 @@ pub struct BalanceInput {
     /// the mean of the two feet's headings would lag it on both steps.
     pub v: [f64; 3],
     /// Time since the last support exchange, s, when known. Enables the
-    /// minimum-step-time bound.
+    /// minimum-step-time bound, and counts capstep's `t_max` from the
+    /// exchange.
     pub elapsed: Option<f64>,
 }
 
@@ -234,7 +235,10 @@ fn cycle_core(
         Law::Capstep => sagittal::reach_time(p, cx, cxd, s, n.t_step),
         Law::Paper => None,
     };
-    let lat = lateral::plan(p, &m, t_reach.map_or(p.t_max, |t| t.min(p.t_max)));
+    // capstep: the step ends by t_max after the exchange that began it (a
+    // deadline, not a horizon that recedes with every cycle).
+    let horizon = p.t_max - input.elapsed.unwrap_or(0.0);
+    let lat = lateral::plan(p, &m, t_reach.map_or(horizon, |t| t.min(horizon)));
     let zy = l * lat.z;
 
     // Step time used: T, a fallback, and the minimum step time.

@@ -70,7 +70,8 @@ pub fn paper(p: &Params, m: &Mirrored) -> LateralPlan {
 ///    smoothly to 0 near it instead of a hard inhibition window;
 /// 2. keeps z where an exchange exists: the CoM turns back towards s only if
 ///    the pivot is below the lateral capture point `y + ẏ / C` (by
-///    `cp_margin`), and reaches s within `t_max` only if
+///    `cp_margin`), and reaches s within `t_max` (the time left until the
+///    step's deadline, `Params::t_max` after the exchange) only if
 ///    `z ≤ (cp E + q / E − 2s) / (E + 1/E − 2)`, `E = e^{C t_max}`,
 ///    `q = y − ẏ / C` (position at t_max ≥ s, from (2));
 /// 3. when no z in the foot satisfies 2 (a strong push towards the support

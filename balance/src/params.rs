@@ -74,8 +74,9 @@ pub struct Params {
     /// point (on the support-foot side), m, so that the CoM turns back and
     /// reaches s_y. Default 0.005.
     pub cp_margin: f64,
-    /// capstep: longest step time the lateral ZMP may plan for, s: its
-    /// planning horizon. Default 1.0.
+    /// capstep: longest step time, s: the lateral ZMP brings the support
+    /// exchange by this long after the last one (when the time since it is
+    /// known). Default 1.0.
     pub t_max: f64,
     /// The control law. Default capstep.
     pub law: Law,

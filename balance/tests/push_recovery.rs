@@ -90,3 +90,42 @@ fn literal_paper_law_loses_small_inward_pushes() {
     assert!(run(&paper, &trial).fallen);
     assert!(run(&Params::default(), &trial).absorbed());
 }
+
+#[test]
+fn a_step_after_an_inward_push_ends_by_t_max() {
+    // A push towards the support foot can leave the CoM almost at rest
+    // beside it, where eq. (16)'s ZMP moves it on only slowly. `t_max` counts
+    // from the exchange: the lateral ZMP must end the step by then, however
+    // long each cycle's own plan would wait (up to 2 s on the robot when it
+    // was a horizon that receded with every cycle).
+    use capstep_balance::nominal::nominal;
+    use capstep_balance::pendulum_world::Tick;
+    use capstep_balance::push::{walking_world, DT};
+    let p = Params::default();
+    let v = [0.0; 3];
+    let t_step = nominal(&p, 1.0, v).t_step;
+    let mut longest: f64 = 0.0;
+    for phase in phases() {
+        for dv in [0.1, 0.15, 0.2, 0.25] {
+            let mut w = walking_world(&p, v, 1).unwrap();
+            let n0 = w.steps.len();
+            while w.elapsed + 1e-9 < phase * t_step && w.steps.len() == n0 {
+                assert_eq!(w.tick(v), Tick::Walking);
+            }
+            let l = f64::from(w.lambda);
+            w.push([0.0, -l * dv]);
+            let pushed = w.steps.len();
+            assert_eq!(w.run_steps(v, 6), Tick::Walking, "phase {phase} dv {dv}");
+            for s in &w.steps[pushed..] {
+                longest = longest.max(s.duration);
+                assert!(
+                    s.duration <= p.t_max + DT,
+                    "phase {phase} dv {dv}: a {:.3} s step",
+                    s.duration
+                );
+            }
+        }
+    }
+    // Some push did stretch its step well beyond the nominal one.
+    assert!(longest > 2.0 * t_step, "longest step {longest:.3} s");
+}

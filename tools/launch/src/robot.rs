@@ -7,7 +7,9 @@
 //! dimensional keys are scaled by dynamic similarity with the standing CoM
 //! heights' ratio λ = h / h₀ and the masses' ratio μ: lengths × λ, times and
 //! speeds × √λ, rates × 1/√λ, forces × μ, servo gains × μ λ (kp) and μ λ^1.5
-//! (kd). The estimator, motion and logger get `--robot URDF`; with a robot
+//! (kd). The control rate stays, and so do the estimator's `velocity_window`
+//! (cycles) and ξ (per 10 ms, eq. 25): scaling them to the robot's time was
+//! measured and not kept (BENCHMARKS.md, "Other robots"). The estimator, motion and logger get `--robot URDF`; with a robot
 //! config, they also get `--robot-config F` and the simulator its
 //! `robot_config`, so that every process loads the same robot.
 
@@ -46,6 +48,9 @@ const RULES: &[(&str, &str, Rule)] = &[
     ("estimator", "lift_height", Length),
     ("estimator", "lower_margin", Length),
     ("estimator", "contact_force", Force),
+    ("estimator", "max_gap", Time),
+    ("estimator", "accel_time", Time),
+    ("estimator", "lip_position_std", Length),
     ("balance", "C", Derived(|p| json!(p.c))),
     ("balance", "zmp_x", Derived(|p| json!(p.zmp_x))),
     ("balance", "zmp_y", Derived(|p| json!(p.zmp_y))),

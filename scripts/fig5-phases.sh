@@ -1,0 +1,67 @@
+#!/usr/bin/env bash
+# paper-fig5's pushes at other phases of the gait: one fig5 grade turns on
+# where in the step each push lands, so a single run is not a measure of
+# push recovery (BENCHMARKS.md, "The paper's gait"). This runs paper-fig5 in
+# lockstep with every push shifted by 0, STEP, 2 STEP, ... (N shifts, default
+# 12 of 0.025 s: the 0.3 s step), scaled to the robot by dynamic similarity
+# (scripts/robots/scale_scenario.py), two runs at a time, and counts the
+# pushes recovered within the paper's claims (lateral in 1 step, sagittal in
+# ≤ 4) and the URDF issue's (≤ 2, ≤ 6), and the falls.
+# Usage: [LAUNCH=file.toml] scripts/fig5-phases.sh [builtin|small|large] [N] [STEP]
+set -euo pipefail
+robot=${1:-builtin}; n=${2:-12}; step=${3:-0.025}
+launch=$(realpath "${LAUNCH:-launch.toml}")
+cd "$(dirname "$0")/.."
+B=target/release/capstep
+case $robot in
+  builtin) urdf=model/robot.urdf ;;
+  small) urdf=model/robot_small.urdf ;;
+  large) urdf=model/robot_large.urdf ;;
+  *) echo "fig5-phases: unknown robot $robot (builtin, small, large)" >&2; exit 2 ;;
+esac
+# lambda = h / h0 and mu = m / m0 from `capstep robot`.
+read -r lam mu < <($B robot "$urdf" --json | python3 -c "
+import json, sys
+d = json.load(sys.stdin)
+print(d['com_height'] / 0.5552873004487826, d['mass'] / 13.5)")
+out=$(mktemp -d)
+# The scenario key is overridden, but its path must still resolve.
+sed -e "s|^scenario = \"scenarios/|scenario = \"$PWD/scenarios/|" "$launch" > "$out/launch.toml"
+run() {
+  local i=$1 shift_s
+  shift_s=$(python3 -c "print($i * $step)")
+  python3 scripts/robots/scale_scenario.py scenarios/paper-fig5.toml "$lam" "$mu" \
+    "$out/fig5-$i.toml" "$robot" --shift "$shift_s"
+  local args=()
+  [ "$robot" != builtin ] && args=(--robot "$urdf")
+  $B launch "$out/launch.toml" --lockstep "${args[@]}" --scenario "$out/fig5-$i.toml" \
+    --instance "phases-$$-$i" --report "$out/report-$i.json" > "$out/launch-$i.log" 2>&1 || true
+}
+for i in $(seq 0 $((n - 1))); do
+  run "$i" &
+  if (( i % 2 == 1 )); then wait; fi
+done
+wait
+python3 - "$out" "$n" "$step" "$robot" <<'PY'
+import json, sys
+out, n, step, robot = sys.argv[1], int(sys.argv[2]), float(sys.argv[3]), sys.argv[4]
+lat, sag, falls = [], [], 0
+for i in range(n):
+    try:
+        r = json.load(open(f"{out}/report-{i}.json"))
+    except (OSError, ValueError):
+        print(f"shift {i * step:.2f} s: no report"); continue
+    g = [p["steps_to_recover"] if p["recovered"] else None for p in r["pushes"]]
+    lat += g[:3]; sag += g[3:6]; falls += bool(r["fell"])
+    spot = r["gait"][0] if r["gait"] else None
+    extra = ""
+    if spot:
+        extra = (f"  spot |z| {spot['zmp_abs_mean'][0]*1e3:.1f} / {spot['zmp_abs_mean'][1]*1e3:.1f} mm,"
+                 f" step-time std {spot['step_time']['std']*1e3:.1f} ms" if spot["step_time"] else "")
+    print(f"shift {i * step:.2f} s: {'FELL ' if r['fell'] else ''}"
+          f"{['-' if x is None else x for x in g]}{extra}")
+ok = lambda a, k: sum(1 for x in a if x is not None and x <= k)
+print(f"{robot}, {n} shifts: lateral in 1 step {ok(lat, 1)} of {len(lat)}, in <= 2 {ok(lat, 2)};"
+      f" sagittal in <= 4 {ok(sag, 4)} of {len(sag)}, in <= 6 {ok(sag, 6)}; falls {falls}")
+print(f"reports: {out}")
+PY
