@@ -9,9 +9,10 @@
 //! speeds × √λ, rates × 1/√λ, forces × μ, servo gains × μ λ (kp) and μ λ^1.5
 //! (kd). The control rate stays, and so do the estimator's `velocity_window`
 //! (cycles) and ξ (per 10 ms, eq. 25): scaling them to the robot's time was
-//! measured and not kept (BENCHMARKS.md, "Other robots"). The estimator, motion and logger get `--robot URDF`; with a robot
-//! config, they also get `--robot-config F` and the simulator its
-//! `robot_config`, so that every process loads the same robot.
+//! measured and not kept (BENCHMARKS.md, "Other robots"). The estimator,
+//! motion and logger get `--robot URDF`; with a robot config, they also get
+//! `--robot-config F` and the simulator its `robot_config`, so that every
+//! process loads the same robot.
 
 use std::path::Path;
 
