@@ -19,11 +19,13 @@ case $robot in
   large) urdf=model/robot_large.urdf ;;
   *) echo "fig5-phases: unknown robot $robot (builtin, small, large)" >&2; exit 2 ;;
 esac
-# lambda = h / h0 and mu = m / m0 from `capstep robot`.
-read -r lam mu < <($B robot "$urdf" --json | python3 -c "
+# lambda = h / h0 and mu = m / m0 from `capstep robot`, against the builtin robot.
+read -r lam mu < <(python3 - "$($B robot "$urdf" --json)" "$($B robot model/robot.urdf --json)" <<'PY'
 import json, sys
-d = json.load(sys.stdin)
-print(d['com_height'] / 0.5552873004487826, d['mass'] / 13.5)")
+d, d0 = (json.loads(a) for a in sys.argv[1:3])
+print(d["com_height"] / d0["com_height"], d["mass"] / d0["mass"])
+PY
+)
 out=$(mktemp -d)
 # The scenario key is overridden, but its path must still resolve.
 sed -e "s|^scenario = \"scenarios/|scenario = \"$PWD/scenarios/|" "$launch" > "$out/launch.toml"

@@ -75,6 +75,24 @@ pub fn walking_world(p: &Params, v: [f64; 3], lambda: i8) -> Option<PendulumWorl
     (w.run_steps(v, 2) == Tick::Walking).then_some(w)
 }
 
+/// The walking world of `trial` just after its push, and the number of
+/// steps completed before it; None when it fell first (or the parameters are
+/// invalid).
+pub fn pushed_world(p: &Params, trial: &Trial) -> Option<(PendulumWorld, usize)> {
+    let mut w = walking_world(p, trial.v, trial.lambda)?;
+    let t_push = trial.phase * nominal(p, f64::from(trial.lambda), trial.v).t_step;
+    let n0 = w.steps.len();
+    while w.elapsed + 1e-9 < t_push && w.steps.len() == n0 {
+        if w.tick(trial.v) == Tick::Fallen {
+            return None;
+        }
+    }
+    let l = f64::from(w.lambda);
+    w.push([trial.dv * trial.dir.cos(), l * trial.dv * trial.dir.sin()]);
+    let n_push = w.steps.len();
+    Some((w, n_push))
+}
+
 /// Runs one trial. Invalid parameters count as a fall.
 pub fn run(p: &Params, trial: &Trial) -> Outcome {
     let fallen = Outcome {
@@ -82,19 +100,9 @@ pub fn run(p: &Params, trial: &Trial) -> Outcome {
         steps: None,
         lateral_steps: None,
     };
-    let Some(mut w) = walking_world(p, trial.v, trial.lambda) else {
+    let Some((mut w, n_push)) = pushed_world(p, trial) else {
         return fallen;
     };
-    let t_push = trial.phase * nominal(p, f64::from(trial.lambda), trial.v).t_step;
-    let n0 = w.steps.len();
-    while w.elapsed + 1e-9 < t_push && w.steps.len() == n0 {
-        if w.tick(trial.v) == Tick::Fallen {
-            return fallen;
-        }
-    }
-    let l = f64::from(w.lambda);
-    w.push([trial.dv * trial.dir.cos(), l * trial.dv * trial.dir.sin()]);
-    let n_push = w.steps.len();
     if w.run_steps(trial.v, STEPS_AFTER) == Tick::Fallen {
         return fallen;
     }

@@ -100,21 +100,21 @@ fn a_step_after_an_inward_push_ends_by_t_max() {
     // was a horizon that receded with every cycle).
     use capstep_balance::nominal::nominal;
     use capstep_balance::pendulum_world::Tick;
-    use capstep_balance::push::{walking_world, DT};
+    use capstep_balance::push::{pushed_world, DT};
     let p = Params::default();
     let v = [0.0; 3];
     let t_step = nominal(&p, 1.0, v).t_step;
     let mut longest: f64 = 0.0;
     for phase in phases() {
         for dv in [0.1, 0.15, 0.2, 0.25] {
-            let mut w = walking_world(&p, v, 1).unwrap();
-            let n0 = w.steps.len();
-            while w.elapsed + 1e-9 < phase * t_step && w.steps.len() == n0 {
-                assert_eq!(w.tick(v), Tick::Walking);
-            }
-            let l = f64::from(w.lambda);
-            w.push([0.0, -l * dv]);
-            let pushed = w.steps.len();
+            let trial = Trial {
+                v,
+                lambda: 1,
+                phase,
+                dir: -std::f64::consts::FRAC_PI_2,
+                dv,
+            };
+            let (mut w, pushed) = pushed_world(&p, &trial).expect("walking at the push");
             assert_eq!(w.run_steps(v, 6), Tick::Walking, "phase {phase} dv {dv}");
             for s in &w.steps[pushed..] {
                 longest = longest.max(s.duration);

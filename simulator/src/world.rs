@@ -88,15 +88,8 @@ impl World {
         let config = capstep_model::robot::RobotConfig::from_arg(cfg.robot_config.as_deref())
             .map_err(|e| SimError::Robot(e.to_string()))?;
         let path = &cfg.urdf;
-        let text = std::fs::read_to_string(path).map_err(|source| {
-            SimError::Robot(
-                capstep_model::robot::RobotError::Io {
-                    path: path.clone(),
-                    source,
-                }
-                .to_string(),
-            )
-        })?;
+        let text =
+            capstep_model::robot::read_urdf(path).map_err(|e| SimError::Robot(e.to_string()))?;
         let model = capstep_model::robot::Robot::from_urdf_str_with(
             &text,
             &path.display().to_string(),

@@ -48,6 +48,11 @@ impl RobotConfig {
         path.map_or_else(|| Ok(Self::default()), Self::load)
     }
 
+    /// The robot config of `text` (read from `file`), or none (the default).
+    pub fn from_text(file: &str, text: Option<&str>) -> Result<Self, ConfigError> {
+        text.map_or_else(|| Ok(Self::default()), |t| Self::parse(file, t))
+    }
+
     /// Reads a robot config file; errors name `path` as given.
     pub fn load(path: &Path) -> Result<Self, ConfigError> {
         let (file, text) = capstep_interfaces::config::read_file(path, "the robot config")?;

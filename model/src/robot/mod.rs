@@ -34,7 +34,7 @@ pub use description::{FootGeometry, JointInfo, JointLimit, Leg, LinkInfo, Robot,
 pub use dynamics::single_support_torques;
 pub use fk::{Fk, LegFk};
 pub use ik::{ClampedIk, IkError, Unreachable, LIMIT_TOL, REFINED_EXACT};
-pub use urdf::RobotError;
+pub use urdf::{read_urdf, RobotError};
 
 use capstep_interfaces::messages::{LegJoints, Legs};
 

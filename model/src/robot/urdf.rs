@@ -46,6 +46,15 @@ const EPS: f64 = 1e-9;
 /// centre, m.
 const SOLE_TOL: f64 = 1e-3;
 
+/// The text of the URDF file at `path` (for a caller that also needs the
+/// text itself, e.g. the simulator's rapier loader).
+pub fn read_urdf(path: &Path) -> Result<String, RobotError> {
+    std::fs::read_to_string(path).map_err(|source| RobotError::Io {
+        path: path.to_owned(),
+        source,
+    })
+}
+
 impl Robot {
     /// The robot shipped with capstep, [`super::DEFAULT_URDF`].
     ///
@@ -83,10 +92,7 @@ impl Robot {
         config: &RobotConfig,
     ) -> Result<Robot, RobotError> {
         let path = path.as_ref();
-        let text = std::fs::read_to_string(path).map_err(|source| RobotError::Io {
-            path: path.to_owned(),
-            source,
-        })?;
+        let text = read_urdf(path)?;
         Robot::from_urdf_str_with(&text, &path.display().to_string(), config)
     }
 

@@ -285,24 +285,23 @@ pub fn run(args: Args, read_launch: meta::LaunchReader) -> anyhow::Result<ExitCo
     // Restarts and swaps, as the launcher saw them: they mark the gaps.
     let events = bus.polled_subscriber::<capstep_interfaces::ProcessEvent>()?;
     let specs = channels::all()?;
-    let config_text = match &args.robot_config {
-        Some(p) => Some(
-            std::fs::read_to_string(p)
-                .with_context(|| format!("--robot-config {}", p.display()))?,
-        ),
-        None => None,
-    };
+    let config_text = args
+        .robot_config
+        .as_ref()
+        .map(|p| {
+            std::fs::read_to_string(p).with_context(|| format!("--robot-config {}", p.display()))
+        })
+        .transpose()?;
     let (robot, urdf_text) = match &args.robot {
         Some(p) => {
             let text =
                 std::fs::read_to_string(p).with_context(|| format!("--robot {}", p.display()))?;
-            let config = match (&args.robot_config, &config_text) {
-                (Some(p), Some(t)) => {
-                    capstep_model::robot::RobotConfig::parse(&p.display().to_string(), t)
-                        .context("--robot-config")?
-                }
-                _ => Default::default(),
-            };
+            let origin = args.robot_config.as_deref().unwrap_or(p).display();
+            let config = capstep_model::robot::RobotConfig::from_text(
+                &origin.to_string(),
+                config_text.as_deref(),
+            )
+            .context("--robot-config")?;
             let r = Robot::from_urdf_str_with(&text, &p.display().to_string(), &config)
                 .context("--robot")?;
             (r, text)

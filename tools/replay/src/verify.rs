@@ -115,11 +115,11 @@ fn by_k<T: HasHeader + Copy>(v: &[T]) -> HashMap<u64, T> {
 fn recorded_robot(log: &Log) -> anyhow::Result<Robot> {
     match log.urdf.as_deref() {
         Some(text) if text != capstep_model::robot::DEFAULT_URDF => {
-            let config = match log.robot_config.as_deref() {
-                Some(c) => capstep_model::robot::RobotConfig::parse("the log's robot.toml", c)
-                    .map_err(|e| anyhow::anyhow!("{e}"))?,
-                None => Default::default(),
-            };
+            let config = capstep_model::robot::RobotConfig::from_text(
+                "the log's robot.toml",
+                log.robot_config.as_deref(),
+            )
+            .map_err(|e| anyhow::anyhow!("{e}"))?;
             Robot::from_urdf_str_with(text, "the log's robot.urdf", &config)
                 .map_err(|e| anyhow::anyhow!("{e}"))
         }
