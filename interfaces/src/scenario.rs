@@ -4,6 +4,8 @@
 //! ```toml
 //! description = "stand, then walk forward, pushed from the side" # optional
 //! duration = 20.0                       # s, > 0
+//! # end_after_recovery = 1.0            # optional, s: end the run this long after every push
+//! #                                     # is graded recovered, or at a fall (see below)
 //!
 //! [[velocity]]                          # velocity command segments
 //! at = 2.0                              # s, start of the segment, in [0, duration]
@@ -45,6 +47,12 @@
 //! value for a few cycles (see [`SensorFault`] for the keys).
 //! `[[process_fault]]` tables are carried out by the launcher; the
 //! simulator reads and ignores them (see [`ProcessFault`]).
+//!
+//! `end_after_recovery` ends a pushed run once its outcome is known, for
+//! experiments that only want the grade: at a fall, or that many seconds
+//! after the last push's recovery (two footsteps back on the undisturbed
+//! walk, see `capstep_simulator::evaluate`). Without it a run lasts
+//! `duration`.
 //!
 //! Before the first velocity segment V = 0. Segments, pushes and sensor
 //! faults must each be listed in the order of their times. Every number is
@@ -127,6 +135,8 @@ pub struct Scenario {
     pub sensor_faults: Vec<SensorFault>,
     /// Processes stopped, killed or slowed ([`ProcessFault`]).
     pub process_faults: Vec<ProcessFault>,
+    /// End the run at a fall, or this long (s) after every push is recovered.
+    pub end_after_recovery: Option<f64>,
 }
 
 impl Scenario {
@@ -139,6 +149,7 @@ impl Scenario {
             pushes: Vec::new(),
             sensor_faults: Vec::new(),
             process_faults: Vec::new(),
+            end_after_recovery: None,
         }
     }
 
@@ -163,6 +174,9 @@ impl Scenario {
             });
         }
         let duration = duration.value;
+        let end_after_recovery = root
+            .non_negative_f64("end_after_recovery")?
+            .map(|e| e.value);
 
         let mut velocity = Vec::new();
         for mut t in root.tables("velocity")? {
@@ -222,6 +236,7 @@ impl Scenario {
             pushes,
             sensor_faults,
             process_faults,
+            end_after_recovery,
         })
     }
 
@@ -407,6 +422,20 @@ impulse = [0.0, 1.0, 0.0]
             e.to_string(),
             "scenarios/x.toml:5: key 'frame': expected \"world\" or \"heading\", found \"robot\""
         );
+    }
+
+    #[test]
+    fn end_after_recovery_is_an_optional_time() {
+        assert_eq!(
+            Scenario::parse("g.toml", GOOD).unwrap().end_after_recovery,
+            None
+        );
+        let s = Scenario::parse("e.toml", "duration = 8\nend_after_recovery = 1.5\n").unwrap();
+        assert_eq!(s.end_after_recovery, Some(1.5));
+        let e = err("duration = 8\nend_after_recovery = -1\n");
+        assert_eq!((e.line, e.key.as_str()), (2, "end_after_recovery"));
+        let e = err("duration = 8\nend_after_recovery = \"soon\"\n");
+        assert_eq!((e.line, e.key.as_str()), (2, "end_after_recovery"));
     }
 
     #[test]

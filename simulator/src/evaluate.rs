@@ -291,6 +291,18 @@ impl Evaluator {
         &self.steps
     }
 
+    /// When the last of the pushes observed so far was recovered (the later
+    /// footstep of its pair, graded as [`Self::finish`] does), None while
+    /// one is not yet, or before any push.
+    pub fn recovered_by(&self) -> Option<f64> {
+        let mut by = None;
+        for &(at, impulse, before) in &self.pushes {
+            let t = self.grade_push(at, impulse, before).recovered_at?;
+            by = Some(t.max(by.unwrap_or(t)));
+        }
+        by
+    }
+
     /// The grade, from everything observed.
     pub fn finish(mut self) -> Evaluation {
         let end = self.last_t;
@@ -527,6 +539,37 @@ mod tests {
         assert!(e.pushes[0].recovered, "{:?}", e.pushes[0]);
         // Swings 6 (in place), 7 and 8 come before the good pair 9, 10.
         assert_eq!(e.pushes[0].steps_to_recover, Some(3));
+    }
+
+    #[test]
+    fn recovered_by_is_the_finished_grade_as_it_comes() {
+        let off = |n: usize| if n == 7 || n == 8 { 0.05 } else { 0.0 };
+        let mut early = Evaluator::new(EvalConfig::default());
+        walk(&mut early, 4.5, Some(3.05), off);
+        assert_eq!(
+            early.recovered_by(),
+            None,
+            "swings 9 and 10 are not down yet"
+        );
+        let mut ev = Evaluator::new(EvalConfig::default());
+        assert_eq!(ev.recovered_by(), None, "no push");
+        walk(&mut ev, 9.0, Some(3.05), off);
+        let by = ev.recovered_by();
+        let e = ev.finish();
+        assert!(
+            by.is_some() && by == e.pushes[0].recovered_at,
+            "{by:?} {:?}",
+            e.pushes[0]
+        );
+        assert!(by.unwrap() > 4.5);
+        let mut never = Evaluator::new(EvalConfig::default());
+        walk(
+            &mut never,
+            9.0,
+            Some(3.05),
+            |n| if n > 6 { 0.05 } else { 0.0 },
+        );
+        assert_eq!(never.recovered_by(), None);
     }
 
     #[test]

@@ -576,8 +576,15 @@ impl Driver<'_, '_> {
         if t + 0.5 * period >= self.timing.duration {
             return Some("duration");
         }
-        if self.timing.stop_on_fall && self.tally.fall_time.is_some() {
+        let graded = self.schedule.scenario().end_after_recovery;
+        if (self.timing.stop_on_fall || graded.is_some()) && self.tally.fall_time.is_some() {
             return Some("fell");
+        }
+        if let Some(margin) = graded {
+            let by = self.tally.eval.recovered_by();
+            if self.schedule.pushes_done() && by.is_some_and(|r| t + 0.5 * period >= r + margin) {
+                return Some("recovered");
+            }
         }
         None
     }

@@ -138,7 +138,8 @@ pub struct Report {
     /// Cycles with neither sole on the ground: hops (see `evaluate.rs`).
     #[serde(default)]
     pub flight: FlightReport,
-    /// Why the run ended: "duration", "signal", "fell".
+    /// Why the run ended: "duration", "signal", "fell", or "recovered" (the
+    /// scenario's `end_after_recovery`).
     pub stopped_by: String,
     /// Lockstep: when the simulator declared the logger dead and stopped
     /// waiting for it (`cause` "stalled" or "exited"); null while it lived

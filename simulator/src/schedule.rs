@@ -48,6 +48,13 @@ impl Schedule {
         }
     }
 
+    /// Every scheduled push has been applied (and no request is waiting).
+    pub fn pushes_done(&self) -> bool {
+        self.next_push >= self.scenario.pushes.len()
+            && self.armed.is_empty()
+            && self.requested.is_empty()
+    }
+
     pub fn scenario(&self) -> &Scenario {
         &self.scenario
     }
@@ -189,11 +196,13 @@ mod tests {
         assert_eq!(s.mean_step_duration(), None, "one duration only");
         s.touchdown(0.9, 1);
         assert!((s.mean_step_duration().unwrap() - 0.3).abs() < 1e-12);
+        assert!(!s.pushes_done());
         assert_eq!(
             s.take_push(1.0, dt, 0.0),
             None,
             "armed at 1.0, no touch-down yet"
         );
+        assert!(!s.pushes_done(), "armed is not applied");
         s.touchdown(1.2, 0);
         // T̄ = (0.3 + 0.3) / 2: due at 1.2 + 0.5 · 0.3 = 1.35.
         assert_eq!(s.take_push(1.33, dt, 0.0), None);
@@ -203,7 +212,10 @@ mod tests {
             "[1.34, 1.35) ends before 1.35"
         );
         assert_eq!(s.take_push(1.35, dt, 0.0), Some([0.0, 2.0, 0.0]));
+        assert!(s.pushes_done());
         assert_eq!(s.take_push(1.36, dt, 0.0), None, "applied once");
+        s.request_push([1.0, 0.0, 0.0]);
+        assert!(!s.pushes_done(), "a request is waiting");
     }
 
     #[test]

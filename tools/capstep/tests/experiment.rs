@@ -12,7 +12,11 @@ const LAUNCH: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../launch.toml");
 /// Total mass of model/robot.urdf, kg.
 const MASS: f64 = 13.5;
 /// Walking time before a push is armed, s (`experiment::trial::SETTLE`).
-const SETTLE: f64 = 5.0;
+const SETTLE: f64 = 2.5;
+/// A trial's longest run, s, and what it walks on after a recovery
+/// (`experiment::trial::{DURATION, MARGIN}`).
+const DURATION: f64 = 8.0;
+const MARGIN: f64 = 1.0;
 
 #[test]
 fn a_one_cell_push_map_bisects_real_runs() {
@@ -66,12 +70,26 @@ fn a_one_cell_push_map_bisects_real_runs() {
         .map(dv)
         .fold(0.0, f64::max);
     assert!((cell["max_dv"].as_f64().unwrap() - best).abs() < 1e-12);
+    assert!(
+        trials
+            .iter()
+            .any(|t| t["recovered"] == true || t["fell"] == true),
+        "a 0.1-0.3 m/s push is either recovered or a fall: {trials:?}"
+    );
     for t in trials {
         // Applied after the settle, at the phase of a step (< 1 s later),
         // as a momentum change m · Δv (within 1 %) to the robot's right: −y
         // turned by the heading the robot has reached (within 0.3 rad).
         let at = t["push_at"].as_f64().unwrap();
         assert!((SETTLE..SETTLE + 1.0).contains(&at), "push at {at}");
+        // The run ends at its outcome: a recovery (two good steps, then
+        // MARGIN s more) or a fall come before the duration.
+        let sim = t["sim_s"].as_f64().unwrap();
+        if t["recovered"] == true {
+            assert!(sim > at + MARGIN && sim < DURATION, "{t}");
+        } else if t["fell"] == true {
+            assert!(sim > at && sim < DURATION, "{t}");
+        }
         let p: Vec<f64> = t["momentum_change"]
             .as_array()
             .unwrap()

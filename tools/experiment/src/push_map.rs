@@ -315,6 +315,7 @@ mod tests {
                 recovered: s.dv <= 0.31,
                 steps_to_recover: Some(if s.dv > 0.29 { 4 } else { 1 }),
                 wall_s: 1.0,
+                sim_s: 8.0,
             })
         });
         assert_eq!(tried.len(), 6);

@@ -208,6 +208,7 @@ mod tests {
                     recovered: false,
                     steps_to_recover: None,
                     wall_s: 1.0,
+                    sim_s: 8.0,
                 }),
             })
             .collect();

@@ -175,6 +175,7 @@ mod tests {
                 recovered: steps.is_some(),
                 steps_to_recover: steps,
                 wall_s: 1.0,
+                sim_s: 8.0,
             }],
         }
     }

@@ -8,7 +8,8 @@
 //! [`SETTLE`] s the push waits for the next touch-down of the **left** foot
 //! (so the left foot supports during the pushed step, the right one swings),
 //! then for `phase` × T̄, T̄ the mean of the last two measured step durations
-//! (see the scenario's phase trigger); the run ends at [`DURATION`] s.
+//! (see the scenario's phase trigger). The run ends at a fall, [`MARGIN`] s
+//! after the push is graded recovered, or at [`DURATION`] s.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
@@ -18,11 +19,16 @@ use std::time::Instant;
 use anyhow::{bail, Context};
 use serde::{Deserialize, Serialize};
 
-/// Walking time before the push is armed, s.
-pub const SETTLE: f64 = 5.0;
-/// Run length, s: the push comes at ≈ 5.0–5.8 s (steady walking), leaving
-/// ≥ 4 s to recover.
-pub const DURATION: f64 = 10.0;
+/// Walking time before the push is armed, s. Both gaits' footsteps are
+/// steady from 2 s on (their step length within 0.2 mm of the later walk),
+/// so the reference of the grade, the last 4 steps, is the limit cycle.
+pub const SETTLE: f64 = 2.5;
+/// Run length, s: the push comes at ≈ 2.5–3.3 s, leaving ≥ 4.7 s to recover
+/// (the grade's window is 5 s).
+pub const DURATION: f64 = 8.0;
+/// Walking time kept after the recovery, s: three more steps that must not
+/// fall (`end_after_recovery` of the scenario).
+pub const MARGIN: f64 = 1.0;
 
 /// A push direction in the robot's heading frame at the push (x forward
 /// along the trunk's heading, y left), whichever way the robot has turned.
@@ -113,7 +119,7 @@ impl TrialSpec {
         let [vx, vy, vt] = self.v;
         format!(
             "description = \"push trial: dv {dv} m/s at {deg} deg, phase {phase}\"\n\
-             duration = {DURATION:?}\n\n\
+             duration = {DURATION:?}\nend_after_recovery = {MARGIN:?}\n\n\
              [[velocity]]\nat = 0.0\nv = [{vx:?}, {vy:?}, {vt:?}]\n\n\
              [[push]]\nat = {SETTLE:?}\nimpulse = [{jx:?}, {jy:?}, {jz:?}]\nframe = \"heading\"\n\
              phase = {phase:?}\nsupport = \"left\"\n",
@@ -140,6 +146,9 @@ pub struct TrialOutcome {
     pub steps_to_recover: Option<usize>,
     /// Wall time of the run, s.
     pub wall_s: f64,
+    /// Sim time the run lasted, s: less than [`DURATION`] when it ended at
+    /// its outcome.
+    pub sim_s: f64,
 }
 
 impl TrialOutcome {
@@ -154,7 +163,9 @@ impl TrialOutcome {
 struct ReportJson {
     fell: bool,
     pushes: Vec<PushJson>,
-    /// The simulator's "duration" when it ran the whole scenario.
+    sim_time: f64,
+    /// Why the simulator ended: "duration", "fell" or "recovered" when it
+    /// ran the trial to its outcome.
     #[serde(default)]
     stopped_by: Option<String>,
 }
@@ -277,7 +288,10 @@ fn read_report(path: &Path, dv: f64, wall_s: f64) -> anyhow::Result<(TrialOutcom
     let r: ReportJson =
         serde_json::from_str(&text).with_context(|| format!("report {}", path.display()))?;
     let p = r.pushes.first();
-    let ran_through = r.stopped_by.as_deref() == Some("duration");
+    let ran_through = matches!(
+        r.stopped_by.as_deref(),
+        Some("duration" | "fell" | "recovered")
+    );
     let outcome = TrialOutcome {
         dv,
         fell: r.fell,
@@ -286,6 +300,7 @@ fn read_report(path: &Path, dv: f64, wall_s: f64) -> anyhow::Result<(TrialOutcom
         recovered: p.is_some_and(|p| p.recovered),
         steps_to_recover: p.and_then(|p| p.steps_to_recover),
         wall_s,
+        sim_s: r.sim_time,
     };
     Ok((outcome, ran_through))
 }
@@ -305,6 +320,7 @@ mod tests {
         };
         let s = Scenario::parse("trial.toml", &spec.scenario_toml(13.5)).unwrap();
         assert_eq!(s.duration, DURATION);
+        assert_eq!(s.end_after_recovery, Some(MARGIN));
         assert_eq!(s.velocity_at(0.0), [0.2, 0.0, 0.0]);
         assert_eq!(s.pushes.len(), 1);
         let p = s.pushes[0];
@@ -345,17 +361,22 @@ mod tests {
         let dir = std::env::temp_dir().join(format!("capstep-trial-test-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let p = dir.join("r.json");
-        std::fs::write(&p, r#"{"fell": false, "pushes": [], "steps": 3}"#).unwrap();
+        std::fs::write(
+            &p,
+            r#"{"fell": false, "pushes": [], "steps": 3, "sim_time": 8.0}"#,
+        )
+        .unwrap();
         let (o, ran_through) = read_report(&p, 0.3, 1.0).unwrap();
         assert!(!o.survived() && !o.fell && o.push_at.is_none() && !ran_through);
         std::fs::write(
             &p,
             r#"{"fell": false, "pushes": [{"at": 3.4, "impulse": [0,4,0], "momentum_change": [0, 4.0, 0],
-               "recovered": true, "steps_to_recover": 2}], "stopped_by": "duration"}"#,
+               "recovered": true, "steps_to_recover": 2}], "stopped_by": "recovered", "sim_time": 5.2}"#,
         )
         .unwrap();
         let (o, ran_through) = read_report(&p, 0.3, 1.0).unwrap();
         assert!(o.survived() && o.recovered && o.steps_to_recover == Some(2) && ran_through);
+        assert_eq!(o.sim_s, 5.2);
         std::fs::write(&p, "{").unwrap();
         assert!(read_report(&p, 0.3, 1.0).is_err());
         let _ = std::fs::remove_dir_all(&dir);
