@@ -252,6 +252,7 @@ fn report(
         cycles: sim.k(),
         wall_time: wall,
         sim_speed: if wall > 0.0 { sim.time() / wall } else { 0.0 },
+        step_time: tally.step_ns as f64 * 1e-9,
         missed_deadlines: tally.missed,
         missed_cycles: tally.missed_cycles.clone(),
         bad_targets: tally.bad_targets,
@@ -350,6 +351,8 @@ struct Tally {
     fall_time: Option<f64>,
     /// Largest horizontal trunk distance from the start, m.
     drift: f64,
+    /// Wall time in `Sim::step`, ns.
+    step_ns: u64,
     /// Footsteps, velocity tracking and push recovery, from ground truth.
     eval: Evaluator,
     /// The logger's last acknowledged cycle.
@@ -659,6 +662,17 @@ impl Driver<'_, '_> {
     /// One control period of physics; non-finite targets are rejected and
     /// the previous ones (`last`) held.
     fn step(&mut self, input: CycleInput, last: &mut CycleInput) -> Result<Observation, NodeError> {
+        let t0 = Instant::now();
+        let out = self.step_untimed(input, last);
+        self.tally.step_ns += t0.elapsed().as_nanos() as u64;
+        out
+    }
+
+    fn step_untimed(
+        &mut self,
+        input: CycleInput,
+        last: &mut CycleInput,
+    ) -> Result<Observation, NodeError> {
         match self.sim.step(&input) {
             Ok(o) => {
                 *last = CycleInput {

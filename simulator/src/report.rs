@@ -109,6 +109,10 @@ pub struct Report {
     pub wall_time: f64,
     /// Sim seconds per wall second.
     pub sim_speed: f64,
+    /// Wall-clock time spent in the simulation step (physics and the sensor
+    /// readout), s: `wall_time` less what the loop waited and published.
+    #[serde(default)]
+    pub step_time: f64,
     /// Cycles whose joint targets had not arrived by the deadline (realtime).
     pub missed_deadlines: u64,
     /// The first [`MISSED_LISTED`] of them, by cycle k.

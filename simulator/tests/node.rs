@@ -113,6 +113,9 @@ fn realtime_paces_to_the_wall_clock_and_counts_missed_deadlines() {
         (0.95..1.5).contains(&wall),
         "1 s of sim took {wall} s of wall time"
     );
+    // The steps are part of the loop's wall time; paced, the rest is sleep.
+    let step = r["step_time"].as_f64().unwrap();
+    assert!(step > 0.0 && step < 0.9 * wall, "step {step} s of {wall} s");
     assert_eq!(
         r["fell"],
         Value::Bool(false),

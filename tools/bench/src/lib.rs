@@ -136,6 +136,7 @@ fn launch_args(instance: &str, duration: f64, report: PathBuf, realtime: bool) -
         instance: Some(instance.to_owned()),
         robot: None,
         robot_config: None,
+        no_standby: false,
     }
 }
 

@@ -23,9 +23,22 @@ pub struct SpeedRun {
     /// Wall time of the simulator's loop, s.
     pub wall_s: f64,
     pub cycles: u64,
+    /// Of that, the time spent in the simulation step (physics and sensor
+    /// readout), s; 0 from a report without it.
+    pub step_s: f64,
 }
 
 impl SpeedRun {
+    /// The fraction of the loop's wall time spent stepping the simulation.
+    pub fn step_share(&self) -> f64 {
+        ratio(self.step_s, self.wall_s)
+    }
+
+    /// Simulation step time per control cycle, ms.
+    pub fn step_ms_per_cycle(&self) -> f64 {
+        ratio(self.step_s * 1e3, self.cycles as f64)
+    }
+
     /// From a simulator or launch report (`sim_speed`, `wall_time`, `cycles`).
     pub fn from_report(j: &serde_json::Value) -> anyhow::Result<Self> {
         let f = |k: &str| {
@@ -40,6 +53,10 @@ impl SpeedRun {
                 .get("cycles")
                 .and_then(serde_json::Value::as_u64)
                 .unwrap_or(0),
+            step_s: j
+                .get("step_time")
+                .and_then(serde_json::Value::as_f64)
+                .unwrap_or(0.0),
         })
     }
 }
@@ -71,8 +88,12 @@ pub struct SpeedResult {
     pub log_dropped: u64,
     /// The simulator alone, joints held (`capstep node simulator --hold`).
     pub bare: SpeedRun,
-    /// pipeline.sim_speed / bare.sim_speed of the median runs (target ≥ 0.8).
+    /// pipeline.sim_speed / bare.sim_speed of the median runs (target ≥ 0.9).
     pub ratio: f64,
+    /// pipeline.step_share() / bare.step_share(): the pipeline's speed with
+    /// the physics' own cost left out (a walking robot's step costs more
+    /// than a held one's), so what the handshake and the logger cost.
+    pub step_share_ratio: f64,
     /// Sim speed of every pipeline run, in order.
     pub pipeline_all: Vec<f64>,
     /// Sim speed of every bare run, in order.
@@ -247,6 +268,7 @@ pub fn run(
         physics_hz,
         duration_s: duration,
         ratio: ratio(pipeline.sim_speed, bare.sim_speed),
+        step_share_ratio: ratio(pipeline.step_share(), bare.step_share()),
         ratio_unlogged: ratio(unlogged.sim_speed, bare.sim_speed),
         logged_vs_unlogged: ratio(pipeline.sim_speed, unlogged.sim_speed),
         pipeline,
@@ -269,7 +291,8 @@ pub fn run(
             "lockstep, control {} Hz, physics {} Hz, {} sim s, median of {repeat}\n\
              pipeline{}: {:.2} sim s per wall s ({:.2} s wall)\n\
              bare simulator (held): {:.2} sim s per wall s ({:.2} s wall)\n\
-             ratio: {:.3} (target >= 0.8)\n\
+             ratio: {:.3} (target >= 0.9)\n\
+             in the simulation step: pipeline {:.1} % of its wall time ({:.3} ms per cycle, walking), bare {:.1} % ({:.3} ms, held); ratio {:.3}\n\
              without the logger: {:.2} sim s per wall s, ratio {:.3}; logged / unlogged {:.3} (target >= 0.95)\n\
              log: {} bytes per sim s, logger CPU {} µs per cycle, {} dropped\n\
              pipeline CPU (% of one core, last run): {}",
@@ -286,6 +309,11 @@ pub fn run(
             result.bare.sim_speed,
             result.bare.wall_s,
             result.ratio,
+            100.0 * result.pipeline.step_share(),
+            result.pipeline.step_ms_per_cycle(),
+            100.0 * result.bare.step_share(),
+            result.bare.step_ms_per_cycle(),
+            result.step_share_ratio,
             result.unlogged.sim_speed,
             result.ratio_unlogged,
             result.logged_vs_unlogged,
@@ -327,16 +355,22 @@ mod tests {
 
     #[test]
     fn speed_from_a_report_and_ratio() {
-        let j = serde_json::json!({"sim_speed": 4.0, "wall_time": 5.0, "cycles": 2000});
+        let j = serde_json::json!({"sim_speed": 4.0, "wall_time": 5.0, "cycles": 2000,
+                                   "step_time": 4.0});
         let r = SpeedRun::from_report(&j).unwrap();
         assert_eq!(
             r,
             SpeedRun {
                 sim_speed: 4.0,
                 wall_s: 5.0,
-                cycles: 2000
+                cycles: 2000,
+                step_s: 4.0,
             }
         );
+        assert_eq!(r.step_share(), 0.8);
+        assert_eq!(r.step_ms_per_cycle(), 2.0);
+        let old = serde_json::json!({"sim_speed": 4.0, "wall_time": 5.0});
+        assert_eq!(SpeedRun::from_report(&old).unwrap().step_s, 0.0);
         assert!(SpeedRun::from_report(&serde_json::json!({"wall_time": 1.0})).is_err());
         assert_eq!(ratio(4.0, 5.0), 0.8);
         assert_eq!(ratio(4.0, 0.0), 0.0);

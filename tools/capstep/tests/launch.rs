@@ -682,3 +682,36 @@ fn children_of_a_killed_launcher_are_terminated_and_the_next_launch_starts_clean
     assert_eq!(leftovers(&inst), Vec::<String>::new());
     let _ = std::fs::remove_dir_all(&d);
 }
+
+#[test]
+fn no_standby_runs_motion_without_its_shadow() {
+    let d = dir("nostandby");
+    let repo = concat!(env!("CARGO_MANIFEST_DIR"), "/../../launch.toml");
+    let names = |extra: &[&str], tag: &str| -> Vec<String> {
+        let r = d.join(format!("{tag}.json"));
+        let out = Command::new(EXE)
+            .args(["launch", repo, "--lockstep", "--duration", "0.1"])
+            .args([
+                "--instance",
+                &instance(tag),
+                "--report",
+                r.to_str().unwrap(),
+            ])
+            .args(extra)
+            .stdin(Stdio::null())
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+        let rep = report(&r);
+        let procs = rep["processes"].as_array().unwrap();
+        procs
+            .iter()
+            .map(|p| p["name"].as_str().unwrap().to_owned())
+            .collect()
+    };
+    let with = names(&[], "sb-on");
+    assert!(with.iter().any(|n| n == "motion-standby"), "{with:?}");
+    let without = names(&["--no-standby"], "sb-off");
+    assert_eq!(without, ["estimator", "balance", "motion", "simulator"]);
+    let _ = std::fs::remove_dir_all(&d);
+}

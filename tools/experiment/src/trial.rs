@@ -20,15 +20,16 @@ use anyhow::{bail, Context};
 use serde::{Deserialize, Serialize};
 
 /// Walking time before the push is armed, s. Both gaits' footsteps are
-/// steady from 2 s on (their step length within 0.2 mm of the later walk),
-/// so the reference of the grade, the last 4 steps, is the limit cycle.
-pub const SETTLE: f64 = 2.5;
-/// Run length, s: the push comes at ≈ 2.5–3.3 s, leaving ≥ 4.7 s to recover
+/// steady from their second step on (≈ 0.7 s; step vectors within 0.3 mm
+/// of the later walk, step times 0.295–0.33 s), so the grade's reference,
+/// the last 4 steps before the push (from ≈ 1 s on), is the limit cycle.
+pub const SETTLE: f64 = 1.5;
+/// Run length, s: the push comes at ≈ 1.5–2.3 s, leaving ≥ 4.7 s to recover
 /// (the grade's window is 5 s).
-pub const DURATION: f64 = 8.0;
-/// Walking time kept after the recovery, s: three more steps that must not
-/// fall (`end_after_recovery` of the scenario).
-pub const MARGIN: f64 = 1.0;
+pub const DURATION: f64 = 7.0;
+/// Walking time kept after the recovery, s: one or two more steps. In the
+/// full map run to 10 s (480 trials) no recovered trial fell later.
+pub const MARGIN: f64 = 0.5;
 
 /// A push direction in the robot's heading frame at the push (x forward
 /// along the trunk's heading, y left), whichever way the robot has turned.
@@ -178,8 +179,8 @@ struct PushJson {
     steps_to_recover: Option<usize>,
 }
 
-/// Runs trials as `capstep launch --lockstep` processes, each on its own bus
-/// instance, with the launch file's parameters.
+/// Runs trials as `capstep launch --lockstep --no-standby` processes, each
+/// on its own bus instance, with the launch file's parameters.
 #[derive(Debug)]
 pub struct Runner {
     /// The `capstep` executable.
@@ -242,7 +243,10 @@ impl Runner {
         if let Some(f) = &self.launch_file {
             cmd.arg(f);
         }
+        // No standby: a trial has no fault to survive, and the shadowing
+        // motion process costs 12-20 % of a trial's wall time.
         cmd.arg("--lockstep")
+            .arg("--no-standby")
             .arg("--scenario")
             .arg(&scenario)
             .arg("--report")

@@ -52,4 +52,8 @@ pub struct LaunchArgs {
     /// A robot config completing the URDF (leg joints, limits, foot box).
     #[arg(long, value_name = "ROBOT.toml")]
     pub robot_config: Option<PathBuf>,
+    /// Run motion without its hot standby (`standby = false` for every
+    /// process): the experiments' trials, which have no faults to survive.
+    #[arg(long)]
+    pub no_standby: bool,
 }
