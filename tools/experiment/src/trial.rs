@@ -24,8 +24,8 @@ use serde::{Deserialize, Serialize};
 /// of the later walk, step times 0.295–0.33 s), so the grade's reference,
 /// the last 4 steps before the push (from ≈ 1 s on), is the limit cycle.
 pub const SETTLE: f64 = 1.5;
-/// Run length, s: the push comes at ≈ 1.5–2.3 s, leaving ≥ 4.7 s to recover
-/// (the grade's window is 5 s).
+/// Run length, s: the push comes at ≈ 1.5–2.4 s (the next left touch-down,
+/// then the phase), leaving ≥ 4.6 s to recover (the grade's window is 5 s).
 pub const DURATION: f64 = 7.0;
 /// Walking time kept after the recovery, s: one or two more steps. In the
 /// full map run to 10 s (480 trials) no recovered trial fell later.
