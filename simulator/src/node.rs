@@ -583,9 +583,9 @@ impl Driver<'_, '_> {
         if (self.timing.stop_on_fall || graded.is_some()) && self.tally.fall_time.is_some() {
             return Some("fell");
         }
-        if let Some(margin) = graded {
+        if let Some(margin) = graded.filter(|_| self.schedule.pushes_done()) {
             let by = self.tally.eval.recovered_by();
-            if self.schedule.pushes_done() && by.is_some_and(|r| t + 0.5 * period >= r + margin) {
+            if by.is_some_and(|r| t + 0.5 * period >= r + margin) {
                 return Some("recovered");
             }
         }

@@ -5,18 +5,13 @@
 
 use std::process::Command;
 
+use capstep_experiment::trial::{DURATION, MARGIN, SETTLE};
 use serde_json::Value;
 
 const EXE: &str = env!("CARGO_BIN_EXE_capstep");
 const LAUNCH: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../launch.toml");
 /// Total mass of model/robot.urdf, kg.
 const MASS: f64 = 13.5;
-/// Walking time before a push is armed, s (`experiment::trial::SETTLE`).
-const SETTLE: f64 = 1.5;
-/// A trial's longest run, s, and what it walks on after a recovery
-/// (`experiment::trial::{DURATION, MARGIN}`).
-const DURATION: f64 = 7.0;
-const MARGIN: f64 = 0.5;
 
 #[test]
 fn a_one_cell_push_map_bisects_real_runs() {
