@@ -76,6 +76,10 @@ pub struct BenchArgs {
     /// where real-time keys do not apply.
     #[arg(long, conflicts_with = "speed")]
     pub rt: bool,
+    /// --speed: the launch file's `cpus` applied in lockstep (`capstep launch
+    /// --pin`), and the bare simulator on the simulator's CPUs.
+    #[arg(long, requires = "speed")]
+    pub pin: bool,
     /// Bus instance [default: bench-<pid>].
     #[arg(long, value_name = "NAME")]
     pub instance: Option<String>,
@@ -137,6 +141,7 @@ fn launch_args(instance: &str, duration: f64, report: PathBuf, realtime: bool) -
         robot: None,
         robot_config: None,
         no_standby: false,
+        pin: false,
     }
 }
 

@@ -101,6 +101,8 @@ pub struct SpeedResult {
     /// CPU use per process during the last pipeline run, % of one core.
     pub cpu: BTreeMap<String, f64>,
     pub load_average: Option<f64>,
+    /// `--pin`: the launch file's `cpus` applied in lockstep.
+    pub pinned: bool,
 }
 
 fn read_json(path: &std::path::Path) -> anyhow::Result<serde_json::Value> {
@@ -116,6 +118,7 @@ fn bare_run(
     duration: f64,
     instance: &str,
     i: usize,
+    pin: bool,
 ) -> anyhow::Result<SpeedRun> {
     let report = std::env::temp_dir().join(format!("capstep-{instance}-bare-{i}.json"));
     let sim = cfg.processes.iter().find(|p| p.name == "simulator");
@@ -137,8 +140,18 @@ fn bare_run(
         bare.arg("--params-json").arg(j);
     }
     // No real-time keys: the pipeline runs lockstep, where the launcher does
-    // not apply them either (a fair comparison).
+    // not apply them either (a fair comparison); with --pin, the affinity
+    // the pipeline's simulator gets.
     let mut child = bare.spawn()?;
+    if let Some(cpus) = pin.then(|| sim.and_then(|p| p.rt.cpus.clone())).flatten() {
+        let spec = launch::rt::RtSpec {
+            cpus: Some(cpus),
+            ..Default::default()
+        };
+        for w in launch::rt::apply(&spec, child.id()) {
+            eprintln!("capstep bench: the bare simulator: {w}");
+        }
+    }
     let status = child.wait()?;
     if !status.success() {
         anyhow::bail!("the bare simulator failed ({status})");
@@ -164,6 +177,7 @@ fn pipeline_run(
     instance: &str,
     i: usize,
     logged: bool,
+    pin: bool,
 ) -> anyhow::Result<Result<PipelineRun, ExitCode>> {
     let tmp = std::env::temp_dir();
     let tag = if logged { "speed" } else { "speed-nolog" };
@@ -177,6 +191,7 @@ fn pipeline_run(
     );
     // Without a log file (and no live view) the launcher starts no logger.
     largs.log = logged.then(|| log.clone());
+    largs.pin = pin;
     let sampler = Sampler::start(Duration::from_millis(200));
     let code = super::quiet(|| launch::run_config(cfg.clone(), largs));
     let (cpu, _) = super::procstat::split(sampler.finish());
@@ -223,14 +238,14 @@ pub fn run(
             "capstep bench: {}/{repeat}: bare simulator ({duration} s, held)...",
             i + 1
         );
-        bares.push(bare_run(&cfg, duration, instance, i)?);
+        bares.push(bare_run(&cfg, duration, instance, i, args.pin)?);
         for log in [true, false].into_iter().filter(|l| logged || !l) {
             eprintln!(
                 "capstep bench: {}/{repeat}: pipeline, lockstep, {} ({duration} s)...",
                 i + 1,
                 if log { "logged" } else { "not logged" }
             );
-            let run = match pipeline_run(&cfg, duration, instance, i, log)? {
+            let run = match pipeline_run(&cfg, duration, instance, i, log, args.pin)? {
                 Ok(run) => run,
                 Err(code) => {
                     eprintln!("capstep bench: the pipeline run did not complete");
@@ -283,12 +298,13 @@ pub fn run(
         bare_all,
         cpu,
         load_average: load,
+        pinned: args.pin,
     };
     if args.json {
         super::print_stdout(&serde_json::to_string_pretty(&result)?);
     } else {
         super::print_stdout(&format!(
-            "lockstep, control {} Hz, physics {} Hz, {} sim s, median of {repeat}\n\
+            "lockstep{}, control {} Hz, physics {} Hz, {} sim s, median of {repeat}\n\
              pipeline{}: {:.2} sim s per wall s ({:.2} s wall)\n\
              bare simulator (held): {:.2} sim s per wall s ({:.2} s wall)\n\
              ratio: {:.3} (target >= 0.9)\n\
@@ -296,6 +312,11 @@ pub fn run(
              without the logger: {:.2} sim s per wall s, ratio {:.3}; logged / unlogged {:.3} (target >= 0.95)\n\
              log: {} bytes per sim s, logger CPU {} µs per cycle, {} dropped\n\
              pipeline CPU (% of one core, last run): {}",
+            if result.pinned {
+                " (--pin: the launch file's cpus)"
+            } else {
+                ""
+            },
             result.rate_hz,
             result.physics_hz,
             result.duration_s,

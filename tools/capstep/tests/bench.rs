@@ -1,4 +1,5 @@
-//! `capstep bench`: one short real run of the process pipeline in realtime,
+//! `capstep bench`: short real runs of the process pipeline (realtime, and
+//! lockstep `--speed`),
 //! checking the JSON it prints (fields present, values consistent with the
 //! run; no absolute timing thresholds: the machine is shared).
 
@@ -109,4 +110,44 @@ fn physics_bench_steps_the_same_robot_in_rapier_and_mujoco() {
         .abs()
             < 1e-9
     );
+}
+
+/// `capstep bench --speed --pin`, one short run of each kind: the logged and
+/// the unlogged pipeline in lockstep with the launch file's `cpus`, and the
+/// bare simulator. The figures must be those of complete runs; no timing
+/// thresholds.
+#[test]
+fn speed_bench_with_pin_reports_complete_pinned_runs() {
+    let instance = format!("test-speed-{}", std::process::id());
+    let out = Command::new(EXE)
+        .args([
+            "bench",
+            "--speed",
+            "--pin",
+            "--duration",
+            "1",
+            "--repeat",
+            "1",
+        ])
+        .args(["--json", "--instance", &instance])
+        .output()
+        .expect("run capstep bench --speed");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "exit {:?}\n{stderr}", out.status);
+    let j: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON on stdout");
+    assert_eq!(j["pinned"], true, "{j}");
+    // 1 s at 200 Hz in each run.
+    for run in ["pipeline", "unlogged", "bare"] {
+        assert_eq!(j[run]["cycles"], 200, "{run}: {j}");
+        let share = j[run]["step_s"].as_f64().unwrap() / j[run]["wall_s"].as_f64().unwrap();
+        assert!(share > 0.0 && share <= 1.0, "{run}: {j}");
+    }
+    let ratio = j["ratio"].as_f64().unwrap();
+    let (pipe, bare) = (
+        j["pipeline"]["sim_speed"].as_f64().unwrap(),
+        j["bare"]["sim_speed"].as_f64().unwrap(),
+    );
+    assert!((ratio - pipe / bare).abs() < 1e-9 && ratio > 0.0, "{j}");
+    assert_eq!(j["log_dropped"], 0, "{j}");
+    assert!(j["log_bytes_per_sim_s"][0].as_f64().unwrap() > 0.0, "{j}");
 }

@@ -684,6 +684,34 @@ fn children_of_a_killed_launcher_are_terminated_and_the_next_launch_starts_clean
 }
 
 #[test]
+fn pin_gives_lockstep_processes_the_launch_files_cpus() {
+    let d = dir("pin");
+    let probe = "duration = 1.0\nmode = \"lockstep\"\n[process.probe]\n\
+                 program = [\"sh\", \"-c\", \"sleep 0.3; grep Cpus_allowed_list /proc/self/status; sleep 30\"]\n\
+                 cpus = [0]\n";
+    let allowed = |extra: &[&str], tag: &str| -> String {
+        let inst = instance(tag);
+        let mut args = vec!["--instance", inst.as_str()];
+        args.extend_from_slice(extra);
+        let out = launch(&d, probe, &args);
+        let so = text(&out.stdout);
+        assert_eq!(out.status.code(), Some(0), "{so}\n{}", text(&out.stderr));
+        so.lines()
+            .find_map(|l| l.strip_prefix("[probe] Cpus_allowed_list:"))
+            .unwrap_or_else(|| panic!("no affinity printed: {so}"))
+            .trim()
+            .to_owned()
+    };
+    assert_eq!(allowed(&["--pin"], "pin-on"), "0");
+    let cpus = std::thread::available_parallelism().map_or(1, |n| n.get());
+    if cpus > 1 {
+        // Without --pin, lockstep leaves the affinity alone.
+        assert_ne!(allowed(&[], "pin-off"), "0");
+    }
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
 fn no_standby_runs_motion_without_its_shadow() {
     let d = dir("nostandby");
     let repo = concat!(env!("CARGO_MANIFEST_DIR"), "/../../launch.toml");

@@ -56,4 +56,11 @@ pub struct LaunchArgs {
     /// process): the experiments' trials, which have no faults to survive.
     #[arg(long)]
     pub no_standby: bool,
+    /// Lockstep: give each process the launch file's `cpus` (CPU affinity
+    /// only; `priority` and `mlock` stay realtime-only), as realtime does.
+    /// The chain then hands each cycle on within one CPU, and a single run
+    /// is about 10 % faster (BENCHMARKS.md, "Speed"). Leave it off when several
+    /// runs share the machine: they would share that CPU.
+    #[arg(long, conflicts_with = "realtime")]
+    pub pin: bool,
 }

@@ -159,6 +159,7 @@ fn settings() -> RunSettings {
         nodes: ["simulator", "estimator", "balance", "motion", "logger"]
             .map(String::from)
             .to_vec(),
+        pin: false,
     }
 }
 
@@ -234,6 +235,26 @@ fn real_time_keys_apply_in_realtime_mode_only() {
     let ls = est(Mode::Lockstep);
     assert!(ls.rt.is_empty(), "{:?}", ls.rt);
     assert!(!ls.env.contains_key(super::rt::MLOCK_ENV));
+}
+
+#[test]
+fn pin_keeps_only_the_affinity_in_lockstep() {
+    let c = parse("[process.estimator]\npriority = 80\ncpus = [1]\nmlock = true\n").unwrap();
+    let s = RunSettings {
+        mode: Mode::Lockstep,
+        pin: true,
+        ..settings()
+    };
+    let p = plan(&c, &s, Path::new("/x/capstep")).unwrap();
+    let est = p.into_iter().find(|q| q.name == "estimator").unwrap();
+    assert_eq!(
+        est.rt,
+        super::rt::RtSpec {
+            cpus: Some(vec![1]),
+            ..Default::default()
+        }
+    );
+    assert!(!est.env.contains_key(super::rt::MLOCK_ENV));
 }
 
 #[test]

@@ -49,6 +49,8 @@ pub struct RunSettings {
     /// The `capstep node` subcommands of this executable; a process without
     /// `program` must name one. Empty: not checked.
     pub nodes: Vec<String>,
+    /// Lockstep: apply the launch file's `cpus` (`capstep launch --pin`).
+    pub pin: bool,
 }
 
 /// One process, ready to spawn.
@@ -143,9 +145,15 @@ fn plan_one(
         env.insert("CAPSTEP_PARAMS_JSON".to_owned(), j.clone());
     }
     // Real-time keys serve deadlines: a lockstep run has none, and SCHED_FIFO
-    // processes stepping as fast as they can would starve their CPU.
+    // processes stepping as fast as they can would starve their CPU. With
+    // `pin`, lockstep keeps the affinity: the chain's hand-offs stay on one
+    // CPU instead of waking another.
     let rt = match run.mode {
         Mode::Realtime => p.rt.clone(),
+        Mode::Lockstep if run.pin => super::rt::RtSpec {
+            cpus: p.rt.cpus.clone(),
+            ..Default::default()
+        },
         Mode::Lockstep => super::rt::RtSpec::default(),
     };
     env.extend(rt.env());

@@ -71,6 +71,7 @@ fn run_settings(cfg: &LaunchConfig, args: &LaunchArgs) -> RunSettings {
         log: args.log.clone().or_else(|| cfg.log.clone()),
         foxglove: args.foxglove.clone(),
         nodes: crate::NODES.iter().map(|n| n.to_string()).collect(),
+        pin: args.pin,
     }
 }
 

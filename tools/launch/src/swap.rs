@@ -189,6 +189,7 @@ mod tests {
             log: None,
             foxglove: None,
             nodes: Vec::new(),
+            pin: false,
         };
         let mut p = crate::plan::plan(&cfg, &settings, std::path::Path::new("/bin/sh"))
             .unwrap()
