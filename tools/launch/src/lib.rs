@@ -124,11 +124,6 @@ pub fn main(args: LaunchArgs) -> anyhow::Result<ExitCode> {
     } else if args.robot_config.is_some() {
         return Err(bad_flag("robot-config", "needs --robot URDF".into()));
     }
-    if args.no_standby {
-        for p in &mut cfg.processes {
-            p.standby = false;
-        }
-    }
     if let Some(d) = args.duration {
         if !(d.is_finite() && d > 0.0) {
             return Err(bad_flag(

@@ -75,7 +75,14 @@ fn run_settings(cfg: &LaunchConfig, args: &LaunchArgs) -> RunSettings {
     }
 }
 
-pub fn run(cfg: LaunchConfig, args: LaunchArgs) -> anyhow::Result<ExitCode> {
+pub fn run(mut cfg: LaunchConfig, args: LaunchArgs) -> anyhow::Result<ExitCode> {
+    // Here rather than in `main`, so that `run_config` (`capstep bench`)
+    // honours `--no-standby` as `--pin` (in `RunSettings`) is.
+    if args.no_standby {
+        for p in &mut cfg.processes {
+            p.standby = false;
+        }
+    }
     let settings = run_settings(&cfg, &args);
     let (instance, mode) = (settings.instance.clone(), settings.mode);
     let sim_report = settings.sim_report.clone();
