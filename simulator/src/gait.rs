@@ -21,6 +21,7 @@ use capstep_model::angle::yaw as yaw_of;
 use serde::{Deserialize, Serialize};
 
 use crate::evaluate::{Evaluation, Footstep};
+use crate::record::Record;
 use crate::report::nearest_rank;
 
 /// Which cycles count.
@@ -127,7 +128,8 @@ struct Exchange {
 #[derive(Debug, Clone, Default)]
 pub struct GaitEvaluator {
     cfg: GaitConfig,
-    cycles: Vec<Cycle>,
+    /// One per control cycle: a [`Record`], which a push never copies.
+    cycles: Record<Cycle>,
     exchanges: Vec<Exchange>,
     last_motion: Option<MotionState>,
     period: f64,
@@ -193,20 +195,18 @@ impl GaitEvaluator {
                     t >= p.at && t <= end
                 })
         };
+        let all = self.cycles.to_vec();
         let mut out = Vec::new();
         let mut start = 0;
-        while start < self.cycles.len() {
-            let v = self.cycles[start].v;
-            let end = self.cycles[start..]
+        while start < all.len() {
+            let v = all[start].v;
+            let end = all[start..]
                 .iter()
                 .position(|c| c.v != v)
-                .map_or(self.cycles.len(), |n| start + n);
-            let (from, to) = (self.cycles[start].t, self.cycles[end - 1].t);
+                .map_or(all.len(), |n| start + n);
+            let (from, to) = (all[start].t, all[end - 1].t);
             let counts = |t: f64| t >= from + self.cfg.settle && t <= to && !disturbed(t);
-            let cycles: Vec<&Cycle> = self.cycles[start..end]
-                .iter()
-                .filter(|c| counts(c.t))
-                .collect();
+            let cycles: Vec<&Cycle> = all[start..end].iter().filter(|c| counts(c.t)).collect();
             out.push(self.segment(eval, [from, to], v, &cycles, &counts));
             start = end;
         }

@@ -15,6 +15,7 @@ pub mod meshes;
 #[cfg(feature = "node")]
 pub mod node;
 pub mod noise;
+pub mod record;
 pub mod report;
 pub mod schedule;
 pub mod sim;

@@ -27,6 +27,7 @@ use crate::estimate_error::EstimateError;
 use crate::evaluate::Evaluator;
 use crate::gait::GaitEvaluator;
 use crate::logger_watch::{LoggerWatch, LOGGER_TIMEOUT};
+use crate::record::Record;
 use crate::report::{LatencyReport, PushReport, Report};
 use crate::schedule::Schedule;
 use crate::sim::default_standing;
@@ -257,7 +258,7 @@ fn report(
         missed_cycles: tally.missed_cycles.clone(),
         bad_targets: tally.bad_targets,
         trunk_drift: tally.drift,
-        latency_us: LatencyReport::from_ns(&tally.latency_ns),
+        latency_us: LatencyReport::from_ns(&tally.latency_ns.to_vec()),
         pushes: sim
             .pushes()
             .iter()
@@ -344,7 +345,9 @@ struct Timing {
 #[derive(Default)]
 struct Tally {
     pushes_applied: u32,
-    latency_ns: Vec<u64>,
+    /// One per cycle whose targets arrived: a [`Record`], which a push
+    /// never copies (a `Vec` doubling in the loop stalled it).
+    latency_ns: Record<u64>,
     missed: u64,
     missed_cycles: Vec<u64>,
     bad_targets: u64,
