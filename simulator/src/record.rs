@@ -1,8 +1,8 @@
 //! An append-only record of one value per control cycle that never moves
 //! what it holds. It grows by whole chunks, so a push in the real-time loop
 //! never copies the run so far. A `Vec` doubles instead: at 2^19 cycles it
-//! copies the run's 40 MB of gait samples and, under `mlockall`, faults in
-//! 80 MB at once, a stall of milliseconds at 1 kHz (BENCHMARKS.md,
+//! copies the run's 42 MB of gait samples and, under `mlockall`, faults in
+//! 84 MB at once: a stall of milliseconds at 1 kHz (BENCHMARKS.md,
 //! "Real-time latency").
 
 /// Values per chunk: a chunk of gait samples is 80 KB, below glibc's mmap
