@@ -6,7 +6,9 @@
 # 12 of 0.025 s: the 0.3 s step), scaled to the robot by dynamic similarity
 # (scripts/robots/scale_scenario.py), two runs at a time, and counts the
 # pushes recovered within the paper's claims (lateral in 1 step, sagittal in
-# ≤ 4) and the URDF issue's (≤ 2, ≤ 6), and the falls.
+# ≤ 4) and the URDF issue's (≤ 2, ≤ 6), and the falls; then the lateral
+# pushes by the paper's criterion, the CoM's oscillation amplitude (the
+# report's `amplitude_steps_to_recover`).
 # Usage: [LAUNCH=file.toml] scripts/fig5-phases.sh [builtin|small|large] [N] [STEP]
 set -euo pipefail
 robot=${1:-builtin}; n=${2:-12}; step=${3:-0.025}
@@ -48,6 +50,7 @@ python3 - "$out" "$n" "$step" "$robot" <<'PY'
 import json, sys
 out, n, step, robot = sys.argv[1], int(sys.argv[2]), float(sys.argv[3]), sys.argv[4]
 lat, sag, falls = [], [], 0
+alat = []  # the paper's criterion for lateral pushes: the CoM's oscillation amplitude
 for i in range(n):
     try:
         r = json.load(open(f"{out}/report-{i}.json"))
@@ -55,6 +58,8 @@ for i in range(n):
         print(f"shift {i * step:.2f} s: no report"); continue
     g = [p["steps_to_recover"] if p["recovered"] else None for p in r["pushes"]]
     lat += g[:3]; sag += g[3:6]; falls += bool(r["fell"])
+    a = [p.get("amplitude_steps_to_recover") for p in r["pushes"]]
+    alat += a[:3]
     spot = r["gait"][0] if r["gait"] else None
     extra = ""
     if spot:
@@ -65,5 +70,7 @@ for i in range(n):
 ok = lambda a, k: sum(1 for x in a if x is not None and x <= k)
 print(f"{robot}, {n} shifts: lateral in 1 step {ok(lat, 1)} of {len(lat)}, in <= 2 {ok(lat, 2)};"
       f" sagittal in <= 4 {ok(sag, 4)} of {len(sag)}, in <= 6 {ok(sag, 6)}; falls {falls}")
+print(f"{robot}, lateral by the paper's criterion (the CoM's apex back within 10 %): in 1 step"
+      f" {ok(alat, 1)} of {len(alat)}, in <= 2 {ok(alat, 2)}")
 print(f"reports: {out}")
 PY

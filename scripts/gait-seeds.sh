@@ -29,6 +29,7 @@ python3 - "$out" "$first" "$last" <<'PY'
 import json, sys
 out, first, last = sys.argv[1], int(sys.argv[2]), int(sys.argv[3])
 meet = falls = lat = sag = n_lat = n_sag = 0
+alat = ameet = 0  # lateral pushes by the paper's criterion, the CoM's oscillation amplitude
 lines = []
 for seed in range(first, last + 1):
     try:
@@ -42,10 +43,16 @@ for seed in range(first, last + 1):
     falls += bool(r["fell"])
     good = all(ok_l) and all(ok_s) and not r["fell"]
     meet += good
+    ok_a = [g is not None and g <= 1 for g in (p.get("amplitude_steps_to_recover") for p in r["pushes"][:3])]
+    alat += sum(ok_a)
+    ameet += all(ok_a) and all(ok_s) and not r["fell"]
     lines.append(f"seed {seed}: {'FELL ' if r['fell'] else ''}{grades}{' meets' if good else ''}")
 print("\n".join(lines))
 n = last - first + 1
 print(f"runs meeting every claim: {meet} of {n}; lateral in 1 step: {lat} of {n_lat}; "
       f"sagittal in <= 4: {sag} of {n_sag}; pushes meeting: {lat + sag} of {n_lat + n_sag}; falls: {falls}")
+print(f"by the paper's criterion for the lateral pushes (the CoM's apex back within 10 %): "
+      f"lateral in 1 step: {alat} of {n_lat}; pushes meeting: {alat + sag} of {n_lat + n_sag}; "
+      f"runs meeting every claim: {ameet} of {n}")
 print(f"reports: {out}")
 PY

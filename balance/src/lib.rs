@@ -27,6 +27,7 @@
 
 pub mod controller;
 pub mod eval;
+pub mod grade;
 pub mod lateral;
 pub mod layer;
 #[cfg(feature = "node")]

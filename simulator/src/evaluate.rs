@@ -15,6 +15,12 @@
 //!   undisturbed walk (the mean of the last steps before the push of the same
 //!   foot: footstep vector within 10 % of its length, step time within 10 %).
 //!   `steps_to_recover` counts the footsteps after the push before that pair.
+//!   `amplitude_steps_to_recover` counts the same way with the paper's
+//!   criterion (§IX, Fig. 5: "returned to its nominal oscillation amplitude
+//!   after one step"): each footstep's `apex`, the CoM's closest lateral pass
+//!   of the sole it stood on until then (α of eq. (15)), within 10 % of the
+//!   undisturbed walk's. The ideal pendulum needs two steps by the first
+//!   grade and one by this one (`balance/src/grade.rs`).
 //! - A **flight** is a run of cycles with neither sole on the ground (after
 //!   the first contact, before a fall): a hop, which a walking gait has none
 //!   of. Its duration counts whole cycles.
@@ -66,6 +72,10 @@ pub struct Footstep {
     pub step: [f64; 2],
     /// Time since the previous footstep, s (None for the first).
     pub step_time: Option<f64>,
+    /// The stance this footstep ended: the CoM's least lateral distance from
+    /// that stance's sole, in its heading frame, m (None for the first).
+    #[serde(default)]
+    pub apex: Option<f64>,
 }
 
 /// One velocity segment of the run.
@@ -88,6 +98,11 @@ pub struct PushOutcome {
     pub steps_to_recover: Option<usize>,
     /// Touch-down time of the second footstep of the recovered pair, s.
     pub recovered_at: Option<f64>,
+    /// The paper's criterion: footsteps after the push before two
+    /// consecutive ones whose `apex` is within the tolerance of the
+    /// undisturbed walk's (see the module's doc); None if not within the
+    /// window, or after a fall.
+    pub amplitude_steps_to_recover: Option<usize>,
 }
 
 /// The grade of a run.
@@ -140,6 +155,9 @@ pub struct Evaluator {
     flights: Vec<Flight>,
     /// The flight under way: its first cycle.
     airborne_since: Option<f64>,
+    /// The CoM's least lateral distance from the standing sole since the
+    /// last footstep, m (∞ before any).
+    apex: f64,
 }
 
 impl Default for Evaluator {
@@ -166,6 +184,7 @@ impl Evaluator {
             grounded: false,
             flights: Vec::new(),
             airborne_since: None,
+            apex: f64::INFINITY,
         }
     }
 
@@ -182,6 +201,7 @@ impl Evaluator {
             self.pushes.push((t, push.impulse, self.steps.len()));
         }
         self.footsteps(g, t);
+        self.track_apex(g);
         self.velocity(g, cmd, t);
     }
 
@@ -224,15 +244,30 @@ impl Evaluator {
                 let dx = g.foot_pos[foot][0] - g.foot_pos[other][0];
                 let dy = g.foot_pos[foot][1] - g.foot_pos[other][1];
                 let step_time = self.steps.last().map(|p| t - p.t);
+                let apex = self.apex.is_finite().then_some(self.apex);
+                self.apex = f64::INFINITY;
                 self.steps.push(Footstep {
                     t,
                     foot,
                     step: [c * dx + s * dy, -s * dx + c * dy],
                     step_time,
+                    apex,
                 });
             }
             self.air[foot] = 0;
         }
+    }
+
+    /// The CoM's lateral distance from the sole of the last footstep, in
+    /// its heading frame, into the stance's least.
+    fn track_apex(&mut self, g: &GroundTruth) {
+        let Some(last) = self.steps.last() else {
+            return;
+        };
+        let f = last.foot;
+        let (s, c) = yaw_of(&g.foot_quat[f]).sin_cos();
+        let (dx, dy) = (g.com[0] - g.foot_pos[f][0], g.com[1] - g.foot_pos[f][1]);
+        self.apex = self.apex.min((-s * dx + c * dy).abs());
     }
 
     fn velocity(&mut self, g: &GroundTruth, cmd: &Command, t: f64) {
@@ -352,6 +387,20 @@ impl Evaluator {
             Some((step, time))
         };
         let refs = [reference(0), reference(1)];
+        let apex_reference = |foot: usize| -> Option<f64> {
+            let prior: Vec<f64> = self.steps[..before]
+                .iter()
+                .rev()
+                .filter(|s| s.foot == foot)
+                .filter_map(|s| s.apex)
+                .take(n_ref / 2)
+                .collect();
+            (!prior.is_empty()).then(|| prior.iter().sum::<f64>() / prior.len() as f64)
+        };
+        let apex_refs = [apex_reference(0), apex_reference(1)];
+        let apex_good = |s: &Footstep| -> bool {
+            matches!((apex_refs[s.foot], s.apex), (Some(r), Some(a)) if (a - r).abs() <= tol * r)
+        };
         let good = |s: &Footstep| -> bool {
             let (Some((r, rt)), Some(st)) = (refs[s.foot], s.step_time) else {
                 return false;
@@ -368,12 +417,17 @@ impl Evaluator {
         let pair = after.windows(2).position(|w| good(w[0]) && good(w[1]));
         let recovered = !fell_in_time && pair.is_some();
         let pair = pair.filter(|_| recovered);
+        let amplitude = after
+            .windows(2)
+            .position(|w| apex_good(w[0]) && apex_good(w[1]))
+            .filter(|_| !fell_in_time);
         PushOutcome {
             at,
             impulse,
             recovered,
             steps_to_recover: pair,
             recovered_at: pair.map(|i| after[i + 1].t),
+            amplitude_steps_to_recover: amplitude,
         }
     }
 }
@@ -390,6 +444,17 @@ mod tests {
         seconds: f64,
         push_at: Option<f64>,
         disturbed: impl Fn(usize) -> f64,
+    ) {
+        walk_with_com(ev, seconds, push_at, disturbed, |_| 0.0);
+    }
+
+    /// [`walk`] with the CoM at y = `com_y(t)`.
+    fn walk_with_com(
+        ev: &mut Evaluator,
+        seconds: f64,
+        push_at: Option<f64>,
+        disturbed: impl Fn(usize) -> f64,
+        com_y: impl Fn(f64) -> f64,
     ) {
         let dt = 0.01;
         for k in 0..(seconds / dt) as u64 {
@@ -411,6 +476,7 @@ mod tests {
             }
             // The swing foot of swing number n lands at x = disturbed(n).
             g.foot_pos[swing][0] = disturbed((t / 0.5) as usize);
+            g.com[1] = com_y(t);
             let push = Push {
                 active: push_at.is_some_and(|p| (t - p).abs() < 0.5 * dt),
                 impulse: [1.0, 0.0, 0.0],
@@ -539,6 +605,37 @@ mod tests {
         assert!(e.pushes[0].recovered, "{:?}", e.pushes[0]);
         // Swings 6 (in place), 7 and 8 come before the good pair 9, 10.
         assert_eq!(e.pushes[0].steps_to_recover, Some(3));
+    }
+
+    #[test]
+    fn the_amplitude_grade_counts_stances_whose_apex_is_off() {
+        // Touch-downs at 0.5 n + 0.31 s, alternating feet at y = ±0.08; the
+        // CoM on the centre line (apex 0.08) but for the stance 3.31–3.81 s,
+        // when it is 2 cm towards the +y foot that carries it (apex 0.06).
+        let mut ev = Evaluator::new(EvalConfig::default());
+        let off = |t: f64| {
+            if (3.305..3.795).contains(&t) {
+                0.02
+            } else {
+                0.0
+            }
+        };
+        walk_with_com(&mut ev, 9.0, Some(3.05), |_| 0.0, off);
+        let e = ev.finish();
+        let at = |t: f64| {
+            e.footsteps
+                .iter()
+                .find(|s| (s.t - t).abs() < 0.015)
+                .unwrap()
+        };
+        assert_eq!(e.footsteps[0].apex, None, "no stance before the first");
+        assert!((at(3.3).apex.unwrap() - 0.08).abs() < 1e-12);
+        assert!((at(3.8).apex.unwrap() - 0.06).abs() < 1e-12);
+        assert!((at(4.3).apex.unwrap() - 0.08).abs() < 1e-12);
+        // The footsteps are undisturbed; the stance that 3.8 ends is not,
+        // so the first pair of nominal apexes is 4.3, 4.8: after 3.3 and 3.8.
+        assert_eq!(e.pushes[0].steps_to_recover, Some(0));
+        assert_eq!(e.pushes[0].amplitude_steps_to_recover, Some(2));
     }
 
     #[test]

@@ -386,6 +386,7 @@ mod tests {
                     foot,
                     step: [0.0, if foot == 0 { 0.18 } else { -0.18 }],
                     step_time: Some(0.3 + j),
+                    apex: None,
                 });
                 next += 0.3;
                 n += 1;
@@ -522,6 +523,7 @@ mod tests {
                 recovered: true,
                 steps_to_recover: Some(2),
                 recovered_at: Some(4.0),
+                amplitude_steps_to_recover: Some(1),
             },
             PushOutcome {
                 at: 6.0,
@@ -529,6 +531,7 @@ mod tests {
                 recovered: false,
                 steps_to_recover: None,
                 recovered_at: None,
+                amplitude_steps_to_recover: None,
             },
         ];
         // Counted: [1, 3), (4, 6) and nothing from the fall at 9.5 less 1 s.

@@ -27,6 +27,11 @@ pub struct PushReport {
     pub recovered: bool,
     /// Footsteps after the push before those two; null if not recovered.
     pub steps_to_recover: Option<usize>,
+    /// The paper's criterion (§IX): footsteps after the push before two
+    /// consecutive stances whose lateral CoM apex is back within 10 % (see
+    /// [`crate::evaluate`]); null if not within 5 s, or after a fall.
+    #[serde(default)]
+    pub amplitude_steps_to_recover: Option<usize>,
 }
 
 impl PushReport {
@@ -39,6 +44,7 @@ impl PushReport {
             momentum_change_step: p.momentum_change_step,
             recovered: graded.is_some_and(|g| g.recovered),
             steps_to_recover: graded.and_then(|g| g.steps_to_recover),
+            amplitude_steps_to_recover: graded.and_then(|g| g.amplitude_steps_to_recover),
         }
     }
 }

@@ -49,6 +49,13 @@ const STEP_TIME_STD: f64 = 0.012;
 /// 1).
 const LATERAL_STEPS: u64 = 3;
 
+/// Today's bound on the steps to recover from a lateral push by the paper's
+/// criterion, the CoM's oscillation amplitude (the report's
+/// `amplitude_steps_to_recover`; the target is 1, the ideal pendulum's:
+/// `balance/src/grade.rs`). At 12 phases 21 of 36 take 1 and
+/// all ≤ 2; these 2, 1 and 2.
+const LATERAL_AMPLITUDE_STEPS: u64 = 2;
+
 /// Today's bound on the steps to recover from a sagittal push (the target is
 /// 4). paper-fig5's three are one sample of a grade that turns on the push's
 /// phase: at 12 phases (`scripts/fig5-phases.sh`) 33 of 36 take ≤ 4 and all
@@ -131,6 +138,14 @@ fn paper_fig5_walks_its_plan_and_recovers_the_papers_pushes() {
             "push {i} at {}: {steps:?} steps (≤ {limit})",
             p["at"]
         );
+        if i < 3 {
+            let amplitude = p["amplitude_steps_to_recover"].as_u64();
+            assert!(
+                amplitude.is_some_and(|n| n <= LATERAL_AMPLITUDE_STEPS),
+                "push {i} at {}: the CoM's amplitude back after {amplitude:?} steps (≤ {LATERAL_AMPLITUDE_STEPS})",
+                p["at"]
+            );
+        }
     }
 }
 
