@@ -3,7 +3,9 @@
 # lockstep with the shipped launch file and joint-angle noise q_std (default
 # 0.0005 rad), seeds FIRST..LAST (default 0..36; seed 0 runs noise-free), two
 # runs at a time. A run meets the claims when every 3 N·s lateral push is
-# recovered in 1 step and every 6 N·s sagittal one in ≤ 4, with no fall.
+# recovered in 1 step and every 6 N·s sagittal one in ≤ 4, with no fall; by
+# the report's grade, then with the lateral pushes by the paper's criterion
+# (the report's `amplitude_steps_to_recover`).
 # Usage: [LAUNCH=file.toml] scripts/gait-seeds.sh [FIRST] [LAST] [Q_STD]
 # (LAUNCH: another launch file, default ./launch.toml)
 set -euo pipefail
