@@ -14,18 +14,20 @@ use crate::params::Params;
 use crate::pendulum_world::{PendulumWorld, StepRecord, Tick};
 use crate::push::walking_world;
 
-/// The simulator's grade: steps after the push before the first pair of
-/// consecutive steps within `tol` of the reference (the mean of the last two
-/// steps of the same foot before the push); `None` if never.
-fn grade(before: &[StepRecord], after: &[StepRecord], tol: f64, what: What) -> Option<usize> {
-    let step = |recs: &[StepRecord], i: usize| -> Option<[f64; 2]> {
+/// The simulator's grade: steps after the push (the records from `n_push`
+/// on) before the first pair of consecutive steps within `tol` of the
+/// reference (the mean of the last two steps of the same λ before the push);
+/// `None` if never.
+fn grade(recs: &[StepRecord], n_push: usize, tol: f64, what: What) -> Option<usize> {
+    // The footstep of record i: from the sole it left to the one it landed on.
+    let step = |i: usize| -> Option<[f64; 2]> {
         let (a, b) = (recs.get(i.checked_sub(1)?)?.foot, recs.get(i)?.foot);
         Some([b[0] - a[0], b[1] - a[1]])
     };
     let reference = |lambda: i8| -> Option<([f64; 2], f64)> {
-        let idx: Vec<usize> = (1..before.len())
+        let idx: Vec<usize> = (1..n_push)
             .rev()
-            .filter(|&i| before[i].lambda == lambda)
+            .filter(|&i| recs[i].lambda == lambda)
             .take(2)
             .collect();
         if idx.is_empty() {
@@ -35,21 +37,19 @@ fn grade(before: &[StepRecord], after: &[StepRecord], tol: f64, what: What) -> O
         let mut s = [0.0; 2];
         let mut t = 0.0;
         for &i in &idx {
-            let v = step(before, i)?;
+            let v = step(i)?;
             s = [s[0] + v[0] / n, s[1] + v[1] / n];
-            t += before[i].duration / n;
+            t += recs[i].duration / n;
         }
         Some((s, t))
     };
-    let all: Vec<StepRecord> = before.iter().chain(after).copied().collect();
-    let good = |j: usize| -> bool {
-        let i = before.len() + j;
-        let (Some((r, rt)), Some(s)) = (reference(all[i].lambda), step(&all, i)) else {
+    let good = |i: usize| -> bool {
+        let (Some((r, rt)), Some(s)) = (reference(recs[i].lambda), step(i)) else {
             return false;
         };
         let err = (s[0] - r[0]).hypot(s[1] - r[1]);
         let step_ok = err <= tol * r[0].hypot(r[1]);
-        let time_ok = (all[i].duration - rt).abs() <= tol * rt;
+        let time_ok = (recs[i].duration - rt).abs() <= tol * rt;
         match what {
             What::Both => step_ok && time_ok,
             What::Footstep => step_ok,
@@ -57,7 +57,9 @@ fn grade(before: &[StepRecord], after: &[StepRecord], tol: f64, what: What) -> O
             What::Apex => unreachable!("graded by grade_apex"),
         }
     };
-    (0..after.len().saturating_sub(1)).find(|&j| good(j) && good(j + 1))
+    (n_push..recs.len().saturating_sub(1))
+        .find(|&i| good(i) && good(i + 1))
+        .map(|i| i - n_push)
 }
 
 /// What the grade compares.
@@ -153,10 +155,7 @@ pub fn fig5_grade(
     let (w, n_push, apex) = pushed(p, t, dir, dv).ok_or(Fell)?;
     Ok(match what {
         What::Apex => grade_apex(&w.steps, &apex, n_push, 0.1),
-        _ => {
-            let (before, after) = w.steps.split_at(n_push);
-            grade(before, after, 0.1, what)
-        }
+        _ => grade(&w.steps, n_push, 0.1, what),
     })
 }
 
