@@ -51,7 +51,7 @@ pub use name::{InstanceName, DEFAULT_INSTANCE, MAX_INSTANCE_LEN, ROOT};
 pub use port::{Publisher, PublisherId, Subscriber, Wakeable};
 pub use stop::{request as request_stop, requested as stop_requested};
 pub use topic::{visit_topic, HasHeader, TopicOptions, TopicVisitor};
-pub use wait::{WaitSet, Waiter, Wake};
+pub use wait::{poll_until, WaitSet, Waiter, Wake};
 
 use iceoryx2::node::NodeView;
 use iceoryx2::prelude::*;

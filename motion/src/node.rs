@@ -14,7 +14,8 @@
 //! cycles it missed in the inner loop first. `--standby PID` shadows the
 //! running process PID like a successor but never asks to take over: it
 //! publishes in PID's place from the cycle PID has died in (see
-//! [`crate::standby`]).
+//! [`crate::standby`]). In realtime a standby polls and sleeps on the clock
+//! ([`Motion::quiet`]) until it takes over.
 //!
 //! What the process does with a cycle's output is its [`Mode`]:
 //!
@@ -35,7 +36,8 @@ use capstep_balance::params::Params as BalanceParams;
 use capstep_interfaces::bus::monotonic_ns;
 use capstep_interfaces::bus::node::{self, next_input};
 use capstep_interfaces::bus::{
-    Bus, BusError, InstanceName, Publisher, Subscriber, Waiter, Wake, DEFAULT_INSTANCE,
+    poll_until, Bus, BusError, InstanceName, Publisher, Subscriber, WaitSet, Waiter, Wake,
+    DEFAULT_INSTANCE,
 };
 use capstep_interfaces::config::params_from_json;
 use capstep_interfaces::messages::{
@@ -49,8 +51,10 @@ use crate::handover::{self, Answer, Release, Shadow, Successor};
 use crate::standby;
 
 mod peer;
+mod quiet;
 use crate::{MotionCore, MotionInput, MotionOutput, MotionParams};
 use peer::{Running, Shadowing, StandingBy};
+use quiet::sent_at;
 
 /// Most missed cycles a restarted process steps through to catch up.
 const MAX_CATCH_UP: u64 = 200;
@@ -111,8 +115,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let dt = 1.0 / args.control_hz;
     let instance = InstanceName::new(&args.instance)?;
     let bus = Bus::open(&instance, "motion")?;
-    let ports = Ports::open(&bus)?;
-    let started = start(&args, &bus, params, balance, dt);
+    // A realtime standby sleeps on the clock: no publisher on the chain
+    // notifies it (see [`Motion::quiet`]).
+    let quiet = args.realtime && args.standby.is_some();
+    let ports = Ports::open(&bus, quiet)?;
+    let started = start(&args, &bus, params, balance, dt, quiet);
     if started.is_err() && capstep_interfaces::bus::stop_requested() {
         // Stopped (the run ended) before a MotionState came to join from.
         tracing::info!("stopped before joining the running motion process");
@@ -130,6 +137,12 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let (hws, rws, ws) = (bus.waitset()?, bus.waitset()?, bus.waitset()?);
     let pws = bus.waitset()?;
     let handover_waiter = hws.waiter(&[&ports.handover_sub])?;
+    let standby_wait = if args.realtime {
+        standby::wait(dt, args.plan_deadline)
+    } else {
+        let t = Duration::from_secs_f64(args.lockstep_timeout);
+        (t, t)
+    };
     let mode = match (&running, args.standby) {
         (Some(running), None) => Mode::Shadowing(Shadowing {
             shadow: Shadow::default(),
@@ -139,23 +152,24 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         (Some(running), Some(pid)) => Mode::StandingBy(StandingBy {
             shadow: Shadow::default(),
             running,
-            waiter: rws.waiter(&[&running.state])?,
+            waiter: (!quiet)
+                .then(|| rws.waiter(&[&running.state]))
+                .transpose()?,
             watch: standby::Watch::new(pid),
             generation: generation.saturating_sub(1),
             fence: args.realtime,
-            wait: if args.realtime {
-                standby::wait(dt, args.plan_deadline)
-            } else {
-                let t = Duration::from_secs_f64(args.lockstep_timeout);
-                (t, t)
-            },
+            wait: standby_wait,
         }),
         (None, _) => Mode::Normal,
     };
     let mut motion = Motion {
         ports: &ports,
-        waiter: ws.waiter(&[&ports.sensors, &ports.plan])?,
-        plan_waiter: pws.waiter(&[&ports.plan])?,
+        waiter: (!quiet)
+            .then(|| ws.waiter(&[&ports.sensors, &ports.plan]))
+            .transpose()?,
+        plan_waiter: (!quiet).then(|| pws.waiter(&[&ports.plan])).transpose()?,
+        wait_sets: (&ws, &pws),
+        quiet: quiet.then_some(standby_wait.0),
         handover_waiter,
         core,
         generation,
@@ -171,7 +185,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         nonfinite: 0,
         last_k: from,
         restarted_from: args.takeover_state.as_ref().and(from),
-        received: Instant::now(),
+        sensors_sent: Instant::now(),
         last_stamp_ns: None,
         delay: DelayFaults::from_env().map_err(|e| anyhow::anyhow!(e))?,
     };
@@ -208,10 +222,12 @@ fn check(args: &Args) -> anyhow::Result<(MotionParams, Balance)> {
 
 /// The motion process's own ports.
 struct Ports {
+    /// Polled while [`Motion::quiet`].
     sensors: Subscriber<Sensors>,
     // Polled, never waited on: their publishers need not wake this process.
     command: Subscriber<Command>,
     state: Subscriber<State>,
+    /// Polled while [`Motion::quiet`].
     plan: Subscriber<StepPlan>,
     targets_pub: Publisher<JointTargets>,
     state_pub: Publisher<MotionState>,
@@ -221,12 +237,19 @@ struct Ports {
 }
 
 impl Ports {
-    fn open(bus: &Bus) -> Result<Self, BusError> {
+    /// `quiet`: Sensors and StepPlan polled ([`Motion::quiet`]).
+    fn open(bus: &Bus, quiet: bool) -> Result<Self, BusError> {
+        let sensors = bus.polled_subscriber()?;
+        let plan = bus.polled_subscriber()?;
+        if !quiet {
+            sensors.make_wakeable()?;
+            plan.make_wakeable()?;
+        }
         Ok(Self {
-            sensors: bus.subscriber()?,
+            sensors,
             command: bus.polled_subscriber()?,
             state: bus.polled_subscriber()?,
-            plan: bus.subscriber()?,
+            plan,
             targets_pub: bus.publisher()?,
             state_pub: bus.publisher()?,
             handover_sub: bus.subscriber()?,
@@ -253,6 +276,7 @@ fn start(
     params: MotionParams,
     balance: Balance,
     dt: f64,
+    quiet: bool,
 ) -> anyhow::Result<Start> {
     let robot =
         Robot::from_args(args.robot.as_deref(), args.robot_config.as_deref()).context("--robot")?;
@@ -265,7 +289,7 @@ fn start(
         );
         (s, None)
     } else if args.takeover || args.standby.is_some() {
-        let (running, s) = Running::join(bus)?;
+        let (running, s) = Running::join(bus, quiet)?;
         tracing::info!(
             k = s.header.k,
             generation = s.generation + 1,
@@ -310,10 +334,20 @@ type Next<'a> = ControlFlow<(), Mode<'a>>;
 /// The motion process: its core and what it keeps between cycles.
 struct Motion<'a> {
     ports: &'a Ports,
-    /// Woken by Sensors and StepPlan.
-    waiter: Waiter<'a>,
-    /// Woken by StepPlan alone (see [`Motion::next_sensors`]).
-    plan_waiter: Waiter<'a>,
+    /// Woken by Sensors and StepPlan; `None` while quiet.
+    waiter: Option<Waiter<'a>>,
+    /// Woken by StepPlan alone (see [`Motion::next_sensors`]); `None` while
+    /// quiet.
+    plan_waiter: Option<Waiter<'a>>,
+    /// The wait sets of the two, for a quiet standby that takes over.
+    wait_sets: (&'a WaitSet, &'a WaitSet),
+    /// A realtime standby is quiet: it polls Sensors, StepPlan and the
+    /// running process's MotionState, and sleeps on the clock until this
+    /// long after each cycle's Sensors were stamped (when the running
+    /// process's outputs are expected, [`standby::wait`]). So the chain's
+    /// publishers do not notify it, which would wake the other CPU on the
+    /// chain's critical path. It becomes wakeable when it takes over.
+    quiet: Option<Duration>,
     /// Woken by Handover.
     handover_waiter: Waiter<'a>,
     core: MotionCore,
@@ -331,8 +365,8 @@ struct Motion<'a> {
     last_k: Option<u64>,
     /// `--takeover-state`: the cycle of that MotionState.
     restarted_from: Option<u64>,
-    /// When this cycle's Sensors arrived.
-    received: Instant,
+    /// When this cycle's Sensors were published ([`sent_at`]).
+    sensors_sent: Instant,
     /// When the last Sensors were published (`header.stamp_ns`), if stamped.
     last_stamp_ns: Option<u64>,
     /// A scenario's `delay` faults of this process.
@@ -358,6 +392,9 @@ impl<'a> Motion<'a> {
     /// estimator first). Without the plan by then, it sleeps on Sensors.
     fn next_sensors(&mut self) -> Result<Option<Sensors>, BusError> {
         let sensors = &self.ports.sensors;
+        let (Some(waiter), Some(plan_waiter)) = (&self.waiter, &self.plan_waiter) else {
+            return self.next_sensors_quiet();
+        };
         if let Some(due_ns) = self.plan_due_ns() {
             sensors.clear_notifications()?;
             loop {
@@ -371,7 +408,7 @@ impl<'a> Motion<'a> {
                 // Re-check the publishers every 10 ms (`plan_due_ns` checked
                 // them before the first wait): one that dies does not notify.
                 let slice = Duration::from_nanos(due_ns - now).min(Duration::from_millis(10));
-                match self.plan_waiter.wait(slice)? {
+                match plan_waiter.wait(slice)? {
                     Wake::Stop => return Ok(None),
                     Wake::Timeout if self.no_plan_coming() => break,
                     Wake::Timeout => {}
@@ -384,7 +421,7 @@ impl<'a> Motion<'a> {
                 }
             }
         }
-        next_input(&self.waiter, sensors)
+        next_input(waiter, sensors)
     }
 
     /// The deadline of the next cycle's StepPlan, as [`monotonic_ns`], when
@@ -411,7 +448,7 @@ impl<'a> Motion<'a> {
     /// output.
     fn cycle(&mut self, mode: Mode<'a>, s: &Sensors) -> anyhow::Result<Next<'a>> {
         let k = s.header.k;
-        self.received = Instant::now();
+        self.sensors_sent = sent_at(s);
         self.last_stamp_ns = (s.header.stamp_ns > 0).then_some(s.header.stamp_ns);
         // History and a successor's start can repeat a cycle already handled.
         if self.last_k.is_some_and(|l| k <= l) {
@@ -503,12 +540,16 @@ impl<'a> Motion<'a> {
             // Re-check the publishers every 10 ms: one that dies does
             // not notify.
             let slice = deadline.min(Instant::now() + Duration::from_millis(10));
-            let w = self.waiter.wait_until(slice, || {
+            let ready = || {
                 // A cycle-ahead plan is kept for the next cycle: none for this one.
                 got = plan.take_cycle(k).unwrap_or(None);
                 // No balance or no estimator process: no plan will come.
                 Ok(got.is_some() || plan.publisher_count() == 0 || state.publisher_count() == 0)
-            })?;
+            };
+            let w = match &self.waiter {
+                Some(w) => w.wait_until(slice, ready)?,
+                None => poll_until(slice, self.period / 10, ready)?,
+            };
             if w != Wake::Timeout || Instant::now() >= deadline {
                 break w;
             }
@@ -705,11 +746,12 @@ impl<'a> Motion<'a> {
         while let Ok(Some(h)) = self.ports.handover_sub.try_recv() {
             sb.watch.follow(&h);
         }
-        let (ms, jt, fenced) = sb.running_outputs(k, self.received)?;
+        let (ms, jt, fenced) = sb.running_outputs(k, self.sensors_sent)?;
         if let Some(m) = &ms {
             sb.generation = m.generation;
         }
         if (ms.is_none() || jt.is_none()) && sb.watch.dead() {
+            self.wake_up()?;
             // One generation after the process it stood in for; what that
             // process did publish of cycle k stands.
             let generation = ms.map_or(sb.generation, |m| m.generation) + 1;

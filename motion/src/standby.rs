@@ -16,6 +16,11 @@
 //! stalled motion layer costs no deadline. The kill is what keeps the rule:
 //! a fenced process never publishes again. A runnable process that does not
 //! publish (a busy loop) is left to the launcher's watchdog.
+//!
+//! In realtime the standby is quiet (`Motion::quiet` in the node): it polls
+//! its topics and wakes on the clock, [`wait`]'s first time after each
+//! cycle's Sensors, so that the chain's publishers have no listener of its
+//! to notify.
 
 use std::time::Duration;
 

@@ -2,7 +2,7 @@
 //! with a port of the topic's event service: a publisher notifies after every
 //! send, a subscriber's listener is what a [`super::Waiter`] sleeps on.
 
-use core::cell::Cell;
+use core::cell::{Cell, OnceCell};
 use core::fmt;
 use std::time::Instant;
 
@@ -198,9 +198,11 @@ impl<T: Message> Publisher<T> {
 /// copied out, so nothing stays borrowed from the publisher.
 pub struct Subscriber<T: Message> {
     port: IoxSubscriber<ipc::Service, T, ()>,
-    /// `None` for a polled subscriber ([`super::Bus::polled_subscriber`]).
-    listener: Option<Listener<ipc::Service>>,
+    /// Empty for a polled subscriber ([`super::Bus::polled_subscriber`])
+    /// until [`Subscriber::make_wakeable`].
+    listener: OnceCell<Listener<ipc::Service>>,
     service: PubSubFactory<ipc::Service, T, ()>,
+    events: EventFactory<ipc::Service>,
     /// A message taken from the port but not yet handed out (see
     /// [`BusError::CycleAhead`]).
     pending: Cell<Option<(T, PublisherId)>>,
@@ -217,28 +219,41 @@ impl<T: Message> Subscriber<T> {
     ) -> Result<Self, BusError> {
         let o = TopicOptions::of(T::TOPIC);
         let service = pubsub::<T>(node, instance)?;
+        let events = event::<T>(node, instance)?;
         let i = instance.as_str();
-        let listener = if wakeable {
-            let events = event::<T>(node, instance)?;
-            let l = events
-                .listener_builder()
-                .create()
-                .map_err(|e| port_error::<T>(i, "listener", e))?;
-            Some(l)
-        } else {
-            None
-        };
-        Ok(Self {
+        let s = Self {
             port: service
                 .subscriber_builder()
                 .buffer_size(o.subscriber_buffer)
                 .create()
                 .map_err(|e| port_error::<T>(i, "subscriber", e))?,
-            listener,
+            listener: OnceCell::new(),
             service,
+            events,
             pending: Cell::new(None),
             instance: i.to_owned(),
-        })
+        };
+        if wakeable {
+            s.make_wakeable()?;
+        }
+        Ok(s)
+    }
+
+    /// Gives a polled subscriber its listener: from now on the topic's
+    /// publishers notify it and it can be attached to a waiter. Messages
+    /// already received stay; a notification sent before is not replayed,
+    /// so look with [`Subscriber::try_recv`] before the first wait. A no-op
+    /// on a wakeable subscriber.
+    pub fn make_wakeable(&self) -> Result<(), BusError> {
+        if self.listener.get().is_none() {
+            let l = self
+                .events
+                .listener_builder()
+                .create()
+                .map_err(|e| port_error::<T>(&self.instance, "listener", e))?;
+            let _ = self.listener.set(l);
+        }
+        Ok(())
     }
 
     /// The oldest message not yet received and the publisher that sent it, or
@@ -321,7 +336,7 @@ impl<T: Message> Subscriber<T> {
     /// messages stay. For a subscriber not always slept on: a later wait is
     /// not woken by old notifications, and they do not pile up meanwhile.
     pub fn clear_notifications(&self) -> Result<(), BusError> {
-        if let Some(l) = &self.listener {
+        if let Some(l) = self.listener.get() {
             l.try_wait(|_| {})
                 .map_err(|e| transfer_error::<T>(&self.instance, "clear notifications", e))?;
         }
@@ -331,6 +346,12 @@ impl<T: Message> Subscriber<T> {
     /// Publishers currently connected to the topic (in any process).
     pub fn publisher_count(&self) -> usize {
         self.service.dynamic_config().number_of_publishers()
+    }
+
+    /// Listeners each publish of the topic notifies (its wakeable
+    /// subscribers, in any process).
+    pub fn listener_count(&self) -> usize {
+        self.events.dynamic_config().number_of_listeners()
     }
 }
 
@@ -349,6 +370,6 @@ impl<T: Message> Wakeable for Subscriber<T> {
         T::TOPIC
     }
     fn listener(&self) -> Option<&Listener<ipc::Service>> {
-        self.listener.as_ref()
+        self.listener.get()
     }
 }

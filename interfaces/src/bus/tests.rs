@@ -140,6 +140,30 @@ fn a_polled_subscriber_receives_without_a_listener_and_cannot_be_waited_on() {
 }
 
 #[test]
+fn a_polled_subscriber_made_wakeable_is_notified_from_then_on() {
+    let bus = bus("wakeable");
+    let sub = bus.polled_subscriber::<Sensors>().unwrap();
+    let publisher = bus.publisher::<Sensors>().unwrap();
+    publisher.publish(&sensors(1)).unwrap();
+    assert_eq!(publisher.listener_count(), 0);
+    sub.make_wakeable().unwrap();
+    sub.make_wakeable().unwrap();
+    assert_eq!(publisher.listener_count(), 1);
+    assert_eq!(sub.listener_count(), 1);
+    // What came before stays, un-notified.
+    assert_eq!(sub.try_recv().unwrap().map(|m| m.header.k), Some(1));
+    let ws = bus.waitset().unwrap();
+    let waiter = ws.waiter(&[&sub]).unwrap();
+    assert_eq!(
+        waiter.wait(Duration::from_millis(1)).unwrap(),
+        Wake::Timeout
+    );
+    publisher.publish(&sensors(2)).unwrap();
+    assert_eq!(waiter.wait(Duration::from_secs(1)).unwrap(), Wake::Ready);
+    assert_eq!(sub.try_recv().unwrap().map(|m| m.header.k), Some(2));
+}
+
+#[test]
 fn latest_returns_the_newest_and_empties_the_queue() {
     let bus = bus("latest");
     let sub = bus.subscriber::<CommandRequest>().unwrap();

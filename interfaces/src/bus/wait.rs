@@ -23,6 +23,29 @@ pub enum Wake {
     Stop,
 }
 
+/// [`Waiter::wait_until`] for a process that sleeps on the clock instead of
+/// a topic (its subscribers polled, so the publishers need not wake it):
+/// calls `ready` now and then every `every` until it returns true,
+/// `deadline` passes or a stop is requested.
+pub fn poll_until<F>(deadline: Instant, every: Duration, mut ready: F) -> Result<Wake, BusError>
+where
+    F: FnMut() -> Result<bool, BusError>,
+{
+    loop {
+        if ready()? {
+            return Ok(Wake::Ready);
+        }
+        if stop::requested() {
+            return Ok(Wake::Stop);
+        }
+        let now = Instant::now();
+        if now >= deadline {
+            return Ok(Wake::Timeout);
+        }
+        std::thread::sleep(every.min(deadline - now));
+    }
+}
+
 /// Owns the iceoryx2 WaitSet that [`Waiter`]s attach to; make one with
 /// [`super::Bus::waitset`]. It outlives its waiters:
 /// `let ws = bus.waitset()?; let waiter = ws.waiter(&[&sensors])?;`.

@@ -4,7 +4,7 @@
 use std::time::{Duration, Instant};
 
 use anyhow::Context;
-use capstep_interfaces::bus::{Bus, BusError, Subscriber, Waiter, Wake};
+use capstep_interfaces::bus::{poll_until, Bus, BusError, Subscriber, Waiter, Wake};
 use capstep_interfaces::messages::{JointTargets, MotionState};
 
 use crate::handover::Shadow;
@@ -30,18 +30,26 @@ impl Running {
     }
 
     /// Subscribes to the running process's outputs and reads its last
-    /// MotionState (published within 2 s).
-    pub(super) fn join(bus: &Bus) -> anyhow::Result<(Self, MotionState)> {
-        let state = bus.subscriber::<MotionState>()?;
-        let targets = bus.subscriber::<JointTargets>()?;
-        let s = {
+    /// MotionState (published within 2 s). `quiet`: its MotionState polled
+    /// (a quiet standby, [`super::Motion::quiet`]).
+    pub(super) fn join(bus: &Bus, quiet: bool) -> anyhow::Result<(Self, MotionState)> {
+        let state = bus.polled_subscriber::<MotionState>()?;
+        let targets = bus.polled_subscriber::<JointTargets>()?;
+        let within = Duration::from_secs(2);
+        let mut first = None;
+        if quiet {
+            let every = Duration::from_millis(1);
+            poll_until(Instant::now() + within, every, || {
+                first = state.try_recv()?;
+                Ok(first.is_some())
+            })?;
+        } else {
+            state.make_wakeable()?;
             let ws = bus.waitset()?;
-            let waiter = ws.waiter(&[&state])?;
-            let s = waiter
-                .recv(&state, Duration::from_secs(2))?
-                .context("--takeover: no MotionState published within 2 s")?;
-            state.latest()?.unwrap_or(s)
-        };
+            first = ws.waiter(&[&state])?.recv(&state, within)?;
+        }
+        let s = first.context("--takeover: no MotionState published within 2 s")?;
+        let s = state.latest()?.unwrap_or(s);
         Ok((Self { state, targets }, s))
     }
 }
@@ -55,8 +63,9 @@ pub(super) type Outputs = (Option<MotionState>, Option<JointTargets>, Option<Dur
 pub(super) struct StandingBy<'a> {
     pub(super) shadow: Shadow,
     pub(super) running: &'a Running,
-    /// Woken by the running process's MotionState.
-    pub(super) waiter: Waiter<'a>,
+    /// Woken by the running process's MotionState; `None` when quiet (it
+    /// polls).
+    pub(super) waiter: Option<Waiter<'a>>,
     pub(super) watch: standby::Watch,
     /// How long after Sensors[k] the running process's outputs may come,
     /// and the latest it may still stand in for them ([`standby::wait`]).
@@ -69,11 +78,11 @@ pub(super) struct StandingBy<'a> {
 
 impl StandingBy<'_> {
     /// The running process's MotionState[k] and JointTargets[k], waited for
-    /// until `received` + the wait, or until the watched process is found
-    /// dead (looked for until the latest time to stand in); and, if this
-    /// call fenced it, how long after `received`.
-    pub(super) fn running_outputs(&self, k: u64, received: Instant) -> Result<Outputs, BusError> {
-        let (expected, latest) = (received + self.wait.0, received + self.wait.1);
+    /// until `sent` (Sensors[k]'s) + the wait, or until the watched process
+    /// is found dead (looked for until the latest time to stand in); and, if
+    /// this call fenced it, how long after `sent`.
+    pub(super) fn running_outputs(&self, k: u64, sent: Instant) -> Result<Outputs, BusError> {
+        let (expected, latest) = (sent + self.wait.0, sent + self.wait.1);
         let (mut ms, mut jt) = (None, None);
         let mut fenced = None;
         loop {
@@ -81,6 +90,11 @@ impl StandingBy<'_> {
             // itself): no wait.
             if self.watch.dead() {
                 self.running.take(k, &mut ms, &mut jt);
+                return Ok((ms, jt, fenced));
+            }
+            // What has come, before judging it late (a quiet standby
+            // arrives when the outputs are due).
+            if self.running.take(k, &mut ms, &mut jt) {
                 return Ok((ms, jt, fenced));
             }
             let now = Instant::now();
@@ -93,7 +107,7 @@ impl StandingBy<'_> {
             {
                 match self.watch.fence() {
                     Ok(()) => {
-                        fenced = Some(now - received);
+                        fenced = Some(now - sent);
                         tracing::warn!(
                             k,
                             pid = self.watch.pid,
@@ -110,9 +124,11 @@ impl StandingBy<'_> {
             } else {
                 latest.min(now + Duration::from_micros(200))
             };
-            let w = self
-                .waiter
-                .wait_until(slice, || Ok(self.running.take(k, &mut ms, &mut jt)))?;
+            let ready = || Ok(self.running.take(k, &mut ms, &mut jt));
+            let w = match &self.waiter {
+                Some(w) => w.wait_until(slice, ready)?,
+                None => poll_until(slice, Duration::from_micros(100), ready)?,
+            };
             if w != Wake::Timeout || Instant::now() >= latest {
                 return Ok((ms, jt, fenced));
             }

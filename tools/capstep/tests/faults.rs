@@ -220,3 +220,60 @@ fn a_stopped_motion_process_is_found_stalled_and_replaced_by_its_standby() {
     assert_eq!(c["duplicates"], serde_json::json!([]), "{c}");
     let _ = std::fs::remove_dir_all(&d);
 }
+
+/// A realtime standby sleeps on the clock and polls: it adds no listener to
+/// the topics the chain publishes, each of which would be one more wake-up
+/// of the other CPU on the chain's critical path (BENCHMARKS.md, "Real-time
+/// latency"). Counted while the shipped pipeline runs with and without it.
+#[test]
+fn a_realtime_standby_adds_no_listener_to_the_chains_topics() {
+    use capstep_interfaces::bus::{Bus, InstanceName};
+    use capstep_interfaces::messages::{MotionState, Sensors, StepPlan};
+    let launch_file = concat!(env!("CARGO_MANIFEST_DIR"), "/../../launch.toml");
+    let listeners = |extra: &[&str], tag: &str| -> [usize; 3] {
+        let inst = format!("{tag}-{}", std::process::id());
+        let mut launcher = std::process::Command::new(common::EXE)
+            .args(["launch", launch_file, "--realtime", "--duration", "30"])
+            .args(["--instance", &inst])
+            .args(extra)
+            .stdin(std::process::Stdio::null())
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .unwrap();
+        let standby = extra.is_empty();
+        common::wait_status(&inst, "the pipeline and its standby run", |s| {
+            s["sim"]["k"].as_u64() >= Some(common::cycles_in(0.5))
+                && standby_pid(s).is_some() == standby
+        });
+        // Let a standby join (it reads a MotionState first).
+        std::thread::sleep(Duration::from_millis(300));
+        let bus = Bus::open(&InstanceName::new(&inst).unwrap(), "probe").unwrap();
+        let counts = [
+            bus.polled_subscriber::<Sensors>().unwrap().listener_count(),
+            bus.polled_subscriber::<StepPlan>()
+                .unwrap()
+                .listener_count(),
+            bus.polled_subscriber::<MotionState>()
+                .unwrap()
+                .listener_count(),
+        ];
+        let s = common::status(&inst).expect("the run answers");
+        assert_eq!(standby_pid(&s).is_some(), standby, "{s}");
+        drop(bus);
+        nix::sys::signal::kill(
+            nix::unistd::Pid::from_raw(launcher.id() as i32),
+            nix::sys::signal::Signal::SIGINT,
+        )
+        .unwrap();
+        launcher.wait().unwrap();
+        counts
+    };
+    let with = listeners(&[], "rtsb-on");
+    let without = listeners(&["--no-standby"], "rtsb-off");
+    assert_eq!(with, without, "Sensors, StepPlan, MotionState listeners");
+    assert!(
+        without[0] >= 1,
+        "the estimator listens to Sensors: {without:?}"
+    );
+}

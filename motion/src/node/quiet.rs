@@ -1,0 +1,59 @@
+//! A quiet standby ([`Motion::quiet`]): its next Sensors polled on the
+//! clock, and its listeners once it takes over.
+
+use std::time::{Duration, Instant};
+
+use capstep_interfaces::bus::{monotonic_ns, stop_requested, BusError};
+use capstep_interfaces::messages::Sensors;
+
+use super::Motion;
+
+impl Motion<'_> {
+    /// Quiet: the next cycle's Sensors, taken when its running process's
+    /// outputs are due (one period after the last stamp, plus
+    /// [`Motion::quiet`]), or as soon as they come after that.
+    pub(super) fn next_sensors_quiet(&self) -> Result<Option<Sensors>, BusError> {
+        let after = self.quiet.unwrap_or_default().as_nanos() as u64;
+        let period = self.period.as_nanos() as u64;
+        let due_ns = self.last_stamp_ns.map(|s| s + period + after);
+        loop {
+            if stop_requested() {
+                return Ok(None);
+            }
+            let now = monotonic_ns();
+            let wait = match due_ns {
+                Some(due) if now < due => Duration::from_nanos(due - now),
+                _ => match self.ports.sensors.try_recv()? {
+                    Some(s) => return Ok(Some(s)),
+                    None => self.period / 10,
+                },
+            };
+            std::thread::sleep(wait.min(Duration::from_millis(10)));
+        }
+    }
+
+    /// Quiet no more: a standby that took over waits on Sensors and StepPlan
+    /// from the next cycle on.
+    pub(super) fn wake_up(&mut self) -> Result<(), BusError> {
+        if self.quiet.take().is_some() {
+            let p = self.ports;
+            p.sensors.make_wakeable()?;
+            p.plan.make_wakeable()?;
+            self.waiter = Some(self.wait_sets.0.waiter(&[&p.sensors, &p.plan])?);
+            self.plan_waiter = Some(self.wait_sets.1.waiter(&[&p.plan])?);
+        }
+        Ok(())
+    }
+}
+
+/// When `s` was published, from its stamp (`header.stamp_ns`); now if
+/// unstamped.
+pub(super) fn sent_at(s: &Sensors) -> Instant {
+    let now = Instant::now();
+    match s.header.stamp_ns {
+        0 => now,
+        stamp => now
+            .checked_sub(Duration::from_nanos(monotonic_ns().saturating_sub(stamp)))
+            .unwrap_or(now),
+    }
+}
