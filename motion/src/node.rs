@@ -158,6 +158,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             watch: standby::Watch::new(pid),
             generation: generation.saturating_sub(1),
             fence: args.realtime,
+            poll: standby::poll(dt),
             wait: standby_wait,
         }),
         (None, _) => Mode::Normal,
@@ -169,7 +170,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             .transpose()?,
         plan_waiter: (!quiet).then(|| pws.waiter(&[&ports.plan])).transpose()?,
         wait_sets: (&ws, &pws),
-        quiet: quiet.then_some(standby_wait.0),
+        quiet: quiet.then(|| standby::poll(dt)),
         handover_waiter,
         core,
         generation,
@@ -342,11 +343,11 @@ struct Motion<'a> {
     /// The wait sets of the two, for a quiet standby that takes over.
     wait_sets: (&'a WaitSet, &'a WaitSet),
     /// A realtime standby is quiet: it polls Sensors, StepPlan and the
-    /// running process's MotionState, and sleeps on the clock until this
-    /// long after each cycle's Sensors were stamped (when the running
-    /// process's outputs are expected, [`standby::wait`]). So the chain's
-    /// publishers do not notify it, which would wake the other CPU on the
-    /// chain's critical path. It becomes wakeable when it takes over.
+    /// running process's outputs (and its death) every this long, from when
+    /// each cycle's Sensors are due, and sleeps on the clock in between. So
+    /// the chain's publishers do not notify it, which would wake the other
+    /// CPU on the chain's critical path. It becomes wakeable when it takes
+    /// over.
     quiet: Option<Duration>,
     /// Woken by Handover.
     handover_waiter: Waiter<'a>,
@@ -548,7 +549,7 @@ impl<'a> Motion<'a> {
             };
             let w = match &self.waiter {
                 Some(w) => w.wait_until(slice, ready)?,
-                None => poll_until(slice, self.period / 10, ready)?,
+                None => poll_until(slice, self.quiet.unwrap_or(self.period), ready)?,
             };
             if w != Wake::Timeout || Instant::now() >= deadline {
                 break w;
@@ -751,7 +752,6 @@ impl<'a> Motion<'a> {
             sb.generation = m.generation;
         }
         if (ms.is_none() || jt.is_none()) && sb.watch.dead() {
-            self.wake_up()?;
             // One generation after the process it stood in for; what that
             // process did publish of cycle k stands.
             let generation = ms.map_or(sb.generation, |m| m.generation) + 1;
@@ -781,6 +781,9 @@ impl<'a> Motion<'a> {
                 its_targets_came = jt.is_some(),
                 "standby: the running process has died: took over"
             );
+            // Its listeners after the cycle's outputs: their making takes
+            // time the cycle may not have.
+            self.wake_up()?;
             if let Some(late) = fenced {
                 // For the supervisor's record: why motion died.
                 handover::send(

@@ -18,9 +18,9 @@
 //! publish (a busy loop) is left to the launcher's watchdog.
 //!
 //! In realtime the standby is quiet (`Motion::quiet` in the node): it polls
-//! its topics and wakes on the clock, [`wait`]'s first time after each
-//! cycle's Sensors, so that the chain's publishers have no listener of its
-//! to notify.
+//! its topics and the watched process every [`poll`] from when each cycle's
+//! Sensors are due, and sleeps on the clock in between, so that the chain's
+//! publishers have no listener of its to notify.
 
 use std::time::Duration;
 
@@ -40,6 +40,15 @@ pub fn wait(dt: f64, plan_deadline: f64) -> (Duration, Duration) {
         Duration::from_secs_f64(dt * (plan_deadline + 0.25)),
         Duration::from_secs_f64(dt * (plan_deadline + 0.4)),
     )
+}
+
+/// How often a quiet standby looks for its inputs, the running process's
+/// outputs and its death: every 50 µs (1/20 of the period above 1 kHz).
+/// It looks only while it waits for one of them, a few times per cycle,
+/// but through a killed process's teardown, which delays the cycle's
+/// Sensors by up to 4 ms (BENCHMARKS.md, "kill -9 of each layer").
+pub fn poll(dt: f64) -> Duration {
+    Duration::from_secs_f64((dt / 20.0).min(50e-6))
 }
 
 /// The process the standby stands in for, and during a hot swap its

@@ -74,6 +74,8 @@ pub(super) struct StandingBy<'a> {
     pub(super) generation: u64,
     /// Realtime: fence a process whose outputs are late ([`standby`]).
     pub(super) fence: bool,
+    /// Quiet (no waiter): how often to look ([`standby::poll`]).
+    pub(super) poll: Duration,
 }
 
 impl StandingBy<'_> {
@@ -92,8 +94,7 @@ impl StandingBy<'_> {
                 self.running.take(k, &mut ms, &mut jt);
                 return Ok((ms, jt, fenced));
             }
-            // What has come, before judging it late (a quiet standby
-            // arrives when the outputs are due).
+            // What has come, before judging it late.
             if self.running.take(k, &mut ms, &mut jt) {
                 return Ok((ms, jt, fenced));
             }
@@ -124,10 +125,12 @@ impl StandingBy<'_> {
             } else {
                 latest.min(now + Duration::from_micros(200))
             };
-            let ready = || Ok(self.running.take(k, &mut ms, &mut jt));
             let w = match &self.waiter {
-                Some(w) => w.wait_until(slice, ready)?,
-                None => poll_until(slice, Duration::from_micros(100), ready)?,
+                Some(w) => w.wait_until(slice, || Ok(self.running.take(k, &mut ms, &mut jt)))?,
+                // Quiet: a death is looked for as often as the outputs.
+                None => poll_until(slice, self.poll, || {
+                    Ok(self.running.take(k, &mut ms, &mut jt) || self.watch.dead())
+                })?,
             };
             if w != Wake::Timeout || Instant::now() >= latest {
                 return Ok((ms, jt, fenced));

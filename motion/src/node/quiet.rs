@@ -9,13 +9,13 @@ use capstep_interfaces::messages::Sensors;
 use super::Motion;
 
 impl Motion<'_> {
-    /// Quiet: the next cycle's Sensors, taken when its running process's
-    /// outputs are due (one period after the last stamp, plus
-    /// [`Motion::quiet`]), or as soon as they come after that.
+    /// Quiet: the next cycle's Sensors, looked for every [`Motion::quiet`]
+    /// from when they are due (one period after the last stamp).
     pub(super) fn next_sensors_quiet(&self) -> Result<Option<Sensors>, BusError> {
-        let after = self.quiet.unwrap_or_default().as_nanos() as u64;
-        let period = self.period.as_nanos() as u64;
-        let due_ns = self.last_stamp_ns.map(|s| s + period + after);
+        let every = self.quiet.unwrap_or(self.period);
+        let due_ns = self
+            .last_stamp_ns
+            .map(|s| s + self.period.as_nanos() as u64);
         loop {
             if stop_requested() {
                 return Ok(None);
@@ -25,7 +25,7 @@ impl Motion<'_> {
                 Some(due) if now < due => Duration::from_nanos(due - now),
                 _ => match self.ports.sensors.try_recv()? {
                     Some(s) => return Ok(Some(s)),
-                    None => self.period / 10,
+                    None => every,
                 },
             };
             std::thread::sleep(wait.min(Duration::from_millis(10)));
