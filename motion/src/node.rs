@@ -14,7 +14,7 @@
 //! cycles it missed in the inner loop first. `--standby PID` shadows the
 //! running process PID like a successor but never asks to take over: it
 //! publishes in PID's place from the cycle PID has died in (see
-//! [`crate::standby`]). In realtime a standby polls and sleeps on the clock
+//! [`crate::standby`]). A standby polls and sleeps on the clock
 //! ([`Motion::quiet`]) until it takes over.
 //!
 //! What the process does with a cycle's output is its [`Mode`]:
@@ -115,9 +115,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let dt = 1.0 / args.control_hz;
     let instance = InstanceName::new(&args.instance)?;
     let bus = Bus::open(&instance, "motion")?;
-    // A realtime standby sleeps on the clock: no publisher on the chain
-    // notifies it (see [`Motion::quiet`]).
-    let quiet = args.realtime && args.standby.is_some();
+    // A standby sleeps on the clock: no publisher on the chain notifies it
+    // (see [`Motion::quiet`]).
+    let quiet = args.standby.is_some();
     let ports = Ports::open(&bus, quiet)?;
     let started = start(&args, &bus, params, balance, dt, quiet);
     if started.is_err() && capstep_interfaces::bus::stop_requested() {
@@ -158,7 +158,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             watch: standby::Watch::new(pid),
             generation: generation.saturating_sub(1),
             fence: args.realtime,
-            poll: standby::poll(dt),
+            poll: standby::poll(dt, args.realtime),
             wait: standby_wait,
         }),
         (None, _) => Mode::Normal,
@@ -170,7 +170,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             .transpose()?,
         plan_waiter: (!quiet).then(|| pws.waiter(&[&ports.plan])).transpose()?,
         wait_sets: (&ws, &pws),
-        quiet: quiet.then(|| standby::poll(dt)),
+        quiet: quiet.then(|| standby::poll(dt, args.realtime)),
+        paced: args.realtime,
         handover_waiter,
         core,
         generation,
@@ -342,13 +343,15 @@ struct Motion<'a> {
     plan_waiter: Option<Waiter<'a>>,
     /// The wait sets of the two, for a quiet standby that takes over.
     wait_sets: (&'a WaitSet, &'a WaitSet),
-    /// A realtime standby is quiet: it polls Sensors, StepPlan and the
-    /// running process's outputs (and its death) every this long, from when
-    /// each cycle's Sensors are due, and sleeps on the clock in between. So
-    /// the chain's publishers do not notify it, which would wake the other
-    /// CPU on the chain's critical path. It becomes wakeable when it takes
-    /// over.
+    /// A standby is quiet: it polls Sensors, StepPlan and the running
+    /// process's outputs (and its death) every this long while it waits for
+    /// one of them, and sleeps on the clock in between. So the chain's
+    /// publishers do not notify it, which would wake the other CPU on the
+    /// chain's critical path. It becomes wakeable when it takes over.
     quiet: Option<Duration>,
+    /// Realtime: the cycles follow the clock, so a quiet standby looks for
+    /// the next Sensors only from when they are due.
+    paced: bool,
     /// Woken by Handover.
     handover_waiter: Waiter<'a>,
     core: MotionCore,

@@ -17,10 +17,11 @@
 //! a fenced process never publishes again. A runnable process that does not
 //! publish (a busy loop) is left to the launcher's watchdog.
 //!
-//! In realtime the standby is quiet (`Motion::quiet` in the node): it polls
-//! its topics and the watched process every [`poll`] from when each cycle's
-//! Sensors are due, and sleeps on the clock in between, so that the chain's
-//! publishers have no listener of its to notify.
+//! The standby is quiet (`Motion::quiet` in the node): it polls its topics
+//! and the watched process every [`poll`] while it waits for one of them
+//! (in realtime from when each cycle's Sensors are due), and sleeps on the
+//! clock in between, so that the chain's publishers have no listener of its
+//! to notify.
 
 use std::time::Duration;
 
@@ -43,12 +44,18 @@ pub fn wait(dt: f64, plan_deadline: f64) -> (Duration, Duration) {
 }
 
 /// How often a quiet standby looks for its inputs, the running process's
-/// outputs and its death: every 50 µs (1/20 of the period above 1 kHz).
-/// It looks only while it waits for one of them, a few times per cycle,
-/// but through a killed process's teardown, which delays the cycle's
-/// Sensors by up to 4 ms (BENCHMARKS.md, "kill -9 of each layer").
-pub fn poll(dt: f64) -> Duration {
-    Duration::from_secs_f64((dt / 20.0).min(50e-6))
+/// outputs and its death. Realtime: every 50 µs (1/20 of the period above
+/// 1 kHz), a few times per cycle, but also through a killed process's
+/// teardown, which delays the cycle's Sensors by up to 4 ms (BENCHMARKS.md,
+/// "kill -9 of each layer"). Lockstep, which has no deadline: every 1 ms,
+/// about one lockstep cycle; behind, it finds each cycle's messages there
+/// and catches up at once.
+pub fn poll(dt: f64, realtime: bool) -> Duration {
+    if realtime {
+        Duration::from_secs_f64((dt / 20.0).min(50e-6))
+    } else {
+        Duration::from_millis(1)
+    }
 }
 
 /// The process the standby stands in for, and during a hot swap its

@@ -10,11 +10,12 @@ use super::Motion;
 
 impl Motion<'_> {
     /// Quiet: the next cycle's Sensors, looked for every [`Motion::quiet`]
-    /// from when they are due (one period after the last stamp).
+    /// (paced: from when they are due, one period after the last stamp).
     pub(super) fn next_sensors_quiet(&self) -> Result<Option<Sensors>, BusError> {
         let every = self.quiet.unwrap_or(self.period);
         let due_ns = self
             .last_stamp_ns
+            .filter(|_| self.paced)
             .map(|s| s + self.period.as_nanos() as u64);
         loop {
             if stop_requested() {

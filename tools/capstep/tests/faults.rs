@@ -221,19 +221,20 @@ fn a_stopped_motion_process_is_found_stalled_and_replaced_by_its_standby() {
     let _ = std::fs::remove_dir_all(&d);
 }
 
-/// A realtime standby sleeps on the clock and polls: it adds no listener to
+/// Motion's standby sleeps on the clock and polls: it adds no listener to
 /// the topics the chain publishes, each of which would be one more wake-up
 /// of the other CPU on the chain's critical path (BENCHMARKS.md, "Real-time
-/// latency"). Counted while the shipped pipeline runs with and without it.
+/// latency"). Counted while the shipped pipeline runs with and without it,
+/// in realtime and in lockstep.
 #[test]
-fn a_realtime_standby_adds_no_listener_to_the_chains_topics() {
+fn the_standby_adds_no_listener_to_the_chains_topics() {
     use capstep_interfaces::bus::{Bus, InstanceName};
     use capstep_interfaces::messages::{MotionState, Sensors, StepPlan};
     let launch_file = concat!(env!("CARGO_MANIFEST_DIR"), "/../../launch.toml");
     let listeners = |extra: &[&str], tag: &str| -> [usize; 3] {
         let inst = format!("{tag}-{}", std::process::id());
         let mut launcher = std::process::Command::new(common::EXE)
-            .args(["launch", launch_file, "--realtime", "--duration", "30"])
+            .args(["launch", launch_file, "--duration", "30"])
             .args(["--instance", &inst])
             .args(extra)
             .stdin(std::process::Stdio::null())
@@ -241,7 +242,7 @@ fn a_realtime_standby_adds_no_listener_to_the_chains_topics() {
             .stderr(std::process::Stdio::null())
             .spawn()
             .unwrap();
-        let standby = extra.is_empty();
+        let standby = !extra.contains(&"--no-standby");
         common::wait_status(&inst, "the pipeline and its standby run", |s| {
             s["sim"]["k"].as_u64() >= Some(common::cycles_in(0.5))
                 && standby_pid(s).is_some() == standby
@@ -269,11 +270,10 @@ fn a_realtime_standby_adds_no_listener_to_the_chains_topics() {
         launcher.wait().unwrap();
         counts
     };
-    let with = listeners(&[], "rtsb-on");
-    let without = listeners(&["--no-standby"], "rtsb-off");
-    assert_eq!(with, without, "Sensors, StepPlan, MotionState listeners");
-    assert!(
-        without[0] >= 1,
-        "the estimator listens to Sensors: {without:?}"
-    );
+    for mode in ["--realtime", "--lockstep"] {
+        let with = listeners(&[mode], "sb-on");
+        let without = listeners(&[mode, "--no-standby"], "sb-off");
+        assert_eq!(with, without, "{mode}: Sensors, StepPlan, MotionState");
+        assert!(without[0] >= 1, "the estimator listens to Sensors");
+    }
 }
