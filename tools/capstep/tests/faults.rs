@@ -274,6 +274,9 @@ fn the_standby_adds_no_listener_to_the_chains_topics() {
         let with = listeners(&[mode], "sb-on");
         let without = listeners(&[mode, "--no-standby"], "sb-off");
         assert_eq!(with, without, "{mode}: Sensors, StepPlan, MotionState");
-        assert!(without[0] >= 1, "the estimator listens to Sensors");
+        // Only the processes that sleep on a topic listen to it: the
+        // estimator and motion to Sensors, motion to StepPlan (the
+        // launcher's monitor and status line poll).
+        assert_eq!(without, [2, 1, 0], "{mode}: Sensors, StepPlan, MotionState");
     }
 }

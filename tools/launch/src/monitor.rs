@@ -10,7 +10,9 @@ use capstep_interfaces::{
     Handover, Header, JointTargets, LogAck, MotionState, ProcessEvent, Sensors, State, StepPlan,
 };
 
-/// The supervisor's bus ports.
+/// The supervisor's bus ports. Every subscriber is polled ([`Monitor::poll`]):
+/// a listener would have the chain's publishers notify the launcher, a
+/// syscall per message on the chain's critical path.
 pub struct Monitor {
     _bus: Bus,
     sensors: Subscriber<Sensors>,
@@ -36,13 +38,13 @@ impl Monitor {
         let i = InstanceName::new(instance)?;
         let bus = Bus::open(&i, "launcher-monitor")?;
         Ok(Self {
-            sensors: bus.subscriber()?,
-            state: bus.subscriber()?,
-            plan: bus.subscriber()?,
-            targets: bus.subscriber()?,
-            motion: bus.subscriber()?,
-            log_ack: bus.subscriber()?,
-            handover: bus.subscriber()?,
+            sensors: bus.polled_subscriber()?,
+            state: bus.polled_subscriber()?,
+            plan: bus.polled_subscriber()?,
+            targets: bus.polled_subscriber()?,
+            motion: bus.polled_subscriber()?,
+            log_ack: bus.polled_subscriber()?,
+            handover: bus.polled_subscriber()?,
             events: bus.publisher()?,
             _bus: bus,
             last_cycle: BTreeMap::new(),

@@ -83,12 +83,14 @@ impl StatusLine {
     }
 }
 
+/// Polled subscribers: the status line reads them when it is drawn, and a
+/// listener would cost each publish a notification.
 fn open(i: &InstanceName) -> Result<Ports, capstep_interfaces::bus::BusError> {
     let bus = Bus::open(i, "launcher")?;
     Ok(Ports {
-        truth: bus.subscriber()?,
-        state: bus.subscriber()?,
-        push: bus.subscriber()?,
+        truth: bus.polled_subscriber()?,
+        state: bus.polled_subscriber()?,
+        push: bus.polled_subscriber()?,
         _bus: bus,
     })
 }
