@@ -43,6 +43,7 @@ pub mod node;
 mod port;
 pub mod probe;
 mod stop;
+mod timer;
 mod topic;
 mod wait;
 

@@ -226,3 +226,33 @@ fn take_cycle_sent_waits_for_a_message_still_on_its_way() {
         done.wait();
     });
 }
+
+#[test]
+fn a_short_timeout_ends_on_time_not_at_epochs_next_millisecond() {
+    let bus = bus("timer");
+    let sub = bus.subscriber::<Sensors>().unwrap();
+    let ws = bus.waitset().unwrap();
+    let waiter = ws.waiter(&[&sub]).unwrap();
+    let timeout = Duration::from_micros(200);
+    let mut took: Vec<Duration> = (0..21)
+        .map(|_| {
+            let t0 = Instant::now();
+            assert_eq!(waiter.wait(timeout).unwrap(), Wake::Timeout);
+            t0.elapsed()
+        })
+        .collect();
+    // Never before the timeout...
+    assert!(took.iter().all(|&d| d >= timeout), "{took:?}");
+    // ...and not at epoll's next whole millisecond, where every one of them
+    // would end without the timer.
+    took.sort();
+    assert!(took[10] < Duration::from_millis(1), "{took:?}");
+    // A notification still wakes it at once, and a long timeout still waits.
+    let publisher = bus.publisher::<Sensors>().unwrap();
+    publisher.publish(&sensors(1)).unwrap();
+    assert_eq!(waiter.wait(Duration::from_secs(5)).unwrap(), Wake::Ready);
+    assert_eq!(
+        waiter.wait(Duration::from_millis(3)).unwrap(),
+        Wake::Timeout
+    );
+}

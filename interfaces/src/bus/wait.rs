@@ -8,6 +8,7 @@ use iceoryx2::port::listener::Listener;
 use iceoryx2::prelude::*;
 use iceoryx2::waitset::{WaitSet as IoxWaitSet, WaitSetRunResult};
 
+use super::timer::Deadline;
 use super::{stop, BusError, HasHeader, Subscriber, Wakeable};
 use crate::messages::{LogAck, Message};
 
@@ -51,6 +52,8 @@ where
 /// `let ws = bus.waitset()?; let waiter = ws.waiter(&[&sensors])?;`.
 pub struct WaitSet {
     inner: IoxWaitSet<ipc::Service>,
+    /// Attached to each waiter: timeouts to the nanosecond.
+    deadline: Deadline,
     instance: String,
 }
 
@@ -62,6 +65,7 @@ impl WaitSet {
             .map_err(|e| wait_error(instance, e))?;
         Ok(Self {
             inner,
+            deadline: Deadline::new().map_err(|e| wait_error(instance, e))?,
             instance: instance.to_owned(),
         })
     }
@@ -85,9 +89,14 @@ impl WaitSet {
                 id: listener.id().value(),
             });
         }
+        let timer = self
+            .inner
+            .attach_notification(&self.deadline)
+            .map_err(|e| wait_error(&self.instance, format!("attach the timer: {e:?}")))?;
         Ok(Waiter {
             waitset: &self.inner,
             attached,
+            timer: (timer, &self.deadline),
             instance: &self.instance,
         })
     }
@@ -104,6 +113,8 @@ struct Attached<'a> {
 pub struct Waiter<'a> {
     waitset: &'a IoxWaitSet<ipc::Service>,
     attached: Vec<Attached<'a>>,
+    /// The wait set's timer ([`Deadline`]).
+    timer: (WaitSetGuard<'a, 'a, ipc::Service>, &'a Deadline),
     instance: &'a str,
 }
 
@@ -112,9 +123,11 @@ impl Waiter<'_> {
     /// pending notification is consumed (otherwise the WaitSet would wake again
     /// at once); the messages stay in the subscribers.
     ///
-    /// The timeout is rounded up to whole milliseconds (epoll); a notification
-    /// wakes the waiter within microseconds regardless. Timeouts beyond
-    /// `i32::MAX` ms (24.8 days) mean "no timeout".
+    /// A timeout under 100 ms ends to the microsecond (the wait set's timer,
+    /// [`Deadline`]); a longer one is rounded up to whole milliseconds
+    /// (epoll). A notification wakes the waiter within microseconds
+    /// regardless. Timeouts beyond `i32::MAX` ms (24.8 days) mean "no
+    /// timeout".
     pub fn wait(&self, timeout: Duration) -> Result<Wake, BusError> {
         if stop::requested() {
             return Ok(Wake::Stop);
@@ -126,6 +139,12 @@ impl Waiter<'_> {
         } else {
             timeout
         };
+        // The timer's own wake-up is a timeout: it notifies no topic.
+        let timeout = self
+            .timer
+            .1
+            .prepare(timeout)
+            .map_err(|e| wait_error(self.instance, e))?;
         let mut notified = false;
         let mut drain_error = None;
         let on_event = |id: WaitSetAttachmentId<ipc::Service>| {
