@@ -152,9 +152,6 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         (Some(running), Some(pid)) => Mode::StandingBy(StandingBy {
             shadow: Shadow::default(),
             running,
-            waiter: (!quiet)
-                .then(|| rws.waiter(&[&running.state]))
-                .transpose()?,
             watch: standby::Watch::new(pid),
             generation: generation.saturating_sub(1),
             fence: args.realtime,
@@ -497,7 +494,7 @@ impl<'a> Motion<'a> {
         let deadline = if first_after_restart {
             Instant::now()
         } else {
-            self.plan_deadline(s)
+            self.plan_deadline()
         };
         let (wake, plan) = self.wait_for_plan(k, deadline)?;
         if wake == Wake::Stop {
@@ -521,15 +518,9 @@ impl<'a> Motion<'a> {
     }
 
     /// StepPlan[k]'s deadline: `plan_wait` after Sensors[k] were published
-    /// (or, unstamped, received).
-    fn plan_deadline(&self, s: &Sensors) -> Instant {
-        let stamp = s.header.stamp_ns;
-        let since = if stamp > 0 {
-            Duration::from_nanos(monotonic_ns().saturating_sub(stamp))
-        } else {
-            Duration::ZERO
-        };
-        Instant::now() + self.plan_wait.saturating_sub(since)
+    /// (or, unstamped, received): [`Motion::sensors_sent`].
+    fn plan_deadline(&self) -> Instant {
+        self.sensors_sent + self.plan_wait
     }
 
     /// Waits for StepPlan[k] until `deadline`.

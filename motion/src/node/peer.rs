@@ -63,9 +63,6 @@ pub(super) type Outputs = (Option<MotionState>, Option<JointTargets>, Option<Dur
 pub(super) struct StandingBy<'a> {
     pub(super) shadow: Shadow,
     pub(super) running: &'a Running,
-    /// Woken by the running process's MotionState; `None` when quiet (it
-    /// polls).
-    pub(super) waiter: Option<Waiter<'a>>,
     pub(super) watch: standby::Watch,
     /// How long after Sensors[k] the running process's outputs may come,
     /// and the latest it may still stand in for them ([`standby::wait`]).
@@ -74,7 +71,7 @@ pub(super) struct StandingBy<'a> {
     pub(super) generation: u64,
     /// Realtime: fence a process whose outputs are late ([`standby`]).
     pub(super) fence: bool,
-    /// Quiet (no waiter): how often to look ([`standby::poll`]).
+    /// How often to look: the standby is quiet, it polls ([`standby::poll`]).
     pub(super) poll: Duration,
 }
 
@@ -118,20 +115,17 @@ impl StandingBy<'_> {
                     Err(e) => tracing::warn!(k, "standby: cannot fence the running process: {e}"),
                 }
             }
-            // A death does not notify: look at the process every 10 ms,
-            // and every 0.2 ms once the outputs are late.
+            // Until the outputs are due, then back to the fence every 0.2 ms
+            // up to the latest time to stand in; a death is looked for as
+            // often as the outputs.
             let slice = if now < expected {
-                expected.min(now + Duration::from_millis(10))
+                expected
             } else {
                 latest.min(now + Duration::from_micros(200))
             };
-            let w = match &self.waiter {
-                Some(w) => w.wait_until(slice, || Ok(self.running.take(k, &mut ms, &mut jt)))?,
-                // Quiet: a death is looked for as often as the outputs.
-                None => poll_until(slice, self.poll, || {
-                    Ok(self.running.take(k, &mut ms, &mut jt) || self.watch.dead())
-                })?,
-            };
+            let w = poll_until(slice, self.poll, || {
+                Ok(self.running.take(k, &mut ms, &mut jt) || self.watch.dead())
+            })?;
             if w != Wake::Timeout || Instant::now() >= latest {
                 return Ok((ms, jt, fenced));
             }
