@@ -76,10 +76,15 @@ pub struct BenchArgs {
     /// where real-time keys do not apply.
     #[arg(long, conflicts_with = "speed")]
     pub rt: bool,
-    /// --speed: the launch file's `cpus` applied in lockstep (`capstep launch
-    /// --pin`), and the bare simulator on the simulator's CPUs.
-    #[arg(long, requires = "speed")]
+    /// --speed: the launch file's `cpus` as they are (`capstep launch
+    /// --pin`), and the bare simulator on the simulator's CPUs. Without it,
+    /// each run leases a free CPU for its chain, as `capstep launch` does in
+    /// lockstep, and the bare simulator runs on a leased CPU too.
+    #[arg(long, requires = "speed", conflicts_with = "no_pin")]
     pub pin: bool,
+    /// --speed: no CPU affinity for any run (`capstep launch --no-pin`).
+    #[arg(long, requires = "speed")]
+    pub no_pin: bool,
     /// Bus instance [default: bench-<pid>].
     #[arg(long, value_name = "NAME")]
     pub instance: Option<String>,
@@ -142,6 +147,7 @@ fn launch_args(instance: &str, duration: f64, report: PathBuf, realtime: bool) -
         robot_config: None,
         no_standby: false,
         pin: false,
+        no_pin: false,
     }
 }
 

@@ -103,6 +103,9 @@ pub struct SpeedResult {
     pub load_average: Option<f64>,
     /// `--pin`: the launch file's `cpus` applied in lockstep.
     pub pinned: bool,
+    /// Where the runs' processes ran: "leased" (the default), "launch file"
+    /// (`--pin`) or "any CPU" (`--no-pin`).
+    pub placement: &'static str,
 }
 
 fn read_json(path: &std::path::Path) -> anyhow::Result<serde_json::Value> {
@@ -118,7 +121,7 @@ fn bare_run(
     duration: f64,
     instance: &str,
     i: usize,
-    pin: bool,
+    args: &BenchArgs,
 ) -> anyhow::Result<SpeedRun> {
     let report = std::env::temp_dir().join(format!("capstep-{instance}-bare-{i}.json"));
     let sim = cfg.processes.iter().find(|p| p.name == "simulator");
@@ -140,10 +143,20 @@ fn bare_run(
         bare.arg("--params-json").arg(j);
     }
     // No real-time keys: the pipeline runs lockstep, where the launcher does
-    // not apply them either (a fair comparison); with --pin, the affinity
-    // the pipeline's simulator gets.
+    // not apply them either (a fair comparison); the affinity the pipeline's
+    // simulator gets: the launch file's (--pin), or a leased CPU.
+    let sim_cpus = sim.and_then(|p| p.rt.cpus.clone());
+    let home = sim_cpus.as_ref().and_then(|c| c.first().copied());
+    let lease = home
+        .filter(|_| !args.pin && !args.no_pin)
+        .and_then(|h| launch::lease::take(h, &launch::lease::allowed_cpus()));
+    let cpus = match (&lease, home) {
+        (Some(l), Some(h)) => sim_cpus.map(|c| launch::lease::remap(&c, h, l.cpu)),
+        _ if args.pin => sim_cpus,
+        _ => None,
+    };
     let mut child = bare.spawn()?;
-    if let Some(cpus) = pin.then(|| sim.and_then(|p| p.rt.cpus.clone())).flatten() {
+    if let Some(cpus) = cpus {
         let spec = launch::rt::RtSpec {
             cpus: Some(cpus),
             ..Default::default()
@@ -177,7 +190,7 @@ fn pipeline_run(
     instance: &str,
     i: usize,
     logged: bool,
-    pin: bool,
+    args: &BenchArgs,
 ) -> anyhow::Result<Result<PipelineRun, ExitCode>> {
     let tmp = std::env::temp_dir();
     let tag = if logged { "speed" } else { "speed-nolog" };
@@ -191,7 +204,7 @@ fn pipeline_run(
     );
     // Without a log file (and no live view) the launcher starts no logger.
     largs.log = logged.then(|| log.clone());
-    largs.pin = pin;
+    (largs.pin, largs.no_pin) = (args.pin, args.no_pin);
     let sampler = Sampler::start(Duration::from_millis(200));
     let code = super::quiet(|| launch::run_config(cfg.clone(), largs));
     let (cpu, _) = super::procstat::split(sampler.finish());
@@ -238,14 +251,14 @@ pub fn run(
             "capstep bench: {}/{repeat}: bare simulator ({duration} s, held)...",
             i + 1
         );
-        bares.push(bare_run(&cfg, duration, instance, i, args.pin)?);
+        bares.push(bare_run(&cfg, duration, instance, i, args)?);
         for log in [true, false].into_iter().filter(|l| logged || !l) {
             eprintln!(
                 "capstep bench: {}/{repeat}: pipeline, lockstep, {} ({duration} s)...",
                 i + 1,
                 if log { "logged" } else { "not logged" }
             );
-            let run = match pipeline_run(&cfg, duration, instance, i, log, args.pin)? {
+            let run = match pipeline_run(&cfg, duration, instance, i, log, args)? {
                 Ok(run) => run,
                 Err(code) => {
                     eprintln!("capstep bench: the pipeline run did not complete");
@@ -299,6 +312,11 @@ pub fn run(
         cpu,
         load_average: load,
         pinned: args.pin,
+        placement: match (args.pin, args.no_pin) {
+            (true, _) => "launch file",
+            (_, true) => "any CPU",
+            _ => "leased",
+        },
     };
     if args.json {
         super::print_stdout(&serde_json::to_string_pretty(&result)?);
@@ -312,10 +330,10 @@ pub fn run(
              without the logger: {:.2} sim s per wall s, ratio {:.3}; logged / unlogged {:.3} (target >= 0.95)\n\
              log: {} bytes per sim s, logger CPU {} µs per cycle, {} dropped\n\
              pipeline CPU (% of one core, last run): {}",
-            if result.pinned {
-                " (--pin: the launch file's cpus)"
-            } else {
-                ""
+            match result.placement {
+                "launch file" => " (--pin: the launch file's cpus)",
+                "any CPU" => " (--no-pin: any CPU)",
+                _ => " (each run's chain on a leased CPU)",
             },
             result.rate_hz,
             result.physics_hz,

@@ -112,30 +112,26 @@ fn physics_bench_steps_the_same_robot_in_rapier_and_mujoco() {
     );
 }
 
-/// `capstep bench --speed --pin`, one short run of each kind: the logged and
-/// the unlogged pipeline in lockstep with the launch file's `cpus`, and the
-/// bare simulator. The figures must be those of complete runs; no timing
+/// `capstep bench --speed`, one short run of each kind: the logged and the
+/// unlogged pipeline in lockstep, each on a leased CPU, and the bare
+/// simulator. The figures must be those of complete runs; no timing
 /// thresholds.
 #[test]
-fn speed_bench_with_pin_reports_complete_pinned_runs() {
+fn speed_bench_reports_complete_runs_on_leased_cpus() {
     let instance = format!("test-speed-{}", std::process::id());
     let out = Command::new(EXE)
-        .args([
-            "bench",
-            "--speed",
-            "--pin",
-            "--duration",
-            "1",
-            "--repeat",
-            "1",
-        ])
+        .args(["bench", "--speed", "--duration", "1", "--repeat", "1"])
         .args(["--json", "--instance", &instance])
         .output()
         .expect("run capstep bench --speed");
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(out.status.success(), "exit {:?}\n{stderr}", out.status);
     let j: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON on stdout");
-    assert_eq!(j["pinned"], true, "{j}");
+    assert_eq!(
+        (&j["pinned"], &j["placement"]),
+        (&false.into(), &"leased".into()),
+        "{j}"
+    );
     // 1 s at 200 Hz in each run.
     for run in ["pipeline", "unlogged", "bare"] {
         assert_eq!(j[run]["cycles"], 200, "{run}: {j}");

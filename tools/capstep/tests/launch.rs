@@ -684,16 +684,26 @@ fn children_of_a_killed_launcher_are_terminated_and_the_next_launch_starts_clean
 }
 
 #[test]
-fn pin_gives_lockstep_processes_the_launch_files_cpus() {
+fn lockstep_leases_each_run_its_own_cpu_unless_told_otherwise() {
     let d = dir("pin");
-    let probe = "duration = 1.0\nmode = \"lockstep\"\n[process.probe]\n\
+    let probe = "duration = 1.5\nmode = \"lockstep\"\n[process.probe]\n\
                  program = [\"sh\", \"-c\", \"sleep 0.3; grep Cpus_allowed_list /proc/self/status; sleep 30\"]\n\
                  cpus = [0]\n";
-    let allowed = |extra: &[&str], tag: &str| -> String {
-        let inst = instance(tag);
-        let mut args = vec!["--instance", inst.as_str()];
-        args.extend_from_slice(extra);
-        let out = launch(&d, probe, &args);
+    let start = |extra: &[&str], tag: &str| {
+        let mut cmd = Command::new(EXE);
+        let f = d.join(format!("{tag}.toml"));
+        std::fs::write(&f, probe).unwrap();
+        cmd.arg("launch")
+            .arg(&f)
+            .args(["--instance", &instance(tag)])
+            .args(extra)
+            .stdin(Stdio::null())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped());
+        cmd.spawn().unwrap()
+    };
+    let allowed = |child: std::process::Child| -> String {
+        let out = child.wait_with_output().unwrap();
         let so = text(&out.stdout);
         assert_eq!(out.status.code(), Some(0), "{so}\n{}", text(&out.stderr));
         so.lines()
@@ -702,11 +712,19 @@ fn pin_gives_lockstep_processes_the_launch_files_cpus() {
             .trim()
             .to_owned()
     };
-    assert_eq!(allowed(&["--pin"], "pin-on"), "0");
+    assert_eq!(allowed(start(&["--pin"], "pin-on")), "0");
     let cpus = std::thread::available_parallelism().map_or(1, |n| n.get());
     if cpus > 1 {
-        // Without --pin, lockstep leaves the affinity alone.
-        assert_ne!(allowed(&[], "pin-off"), "0");
+        assert!(allowed(start(&["--no-pin"], "pin-off")).contains(['-', ',']));
+        // Two runs side by side never share a leased CPU: each has one of
+        // its own, or (every CPU leased by other runs) any CPU.
+        let (a, b) = (start(&[], "lease-a"), start(&[], "lease-b"));
+        let (a, b) = (allowed(a), allowed(b));
+        let single = |s: &str| s.parse::<usize>().ok();
+        assert!(
+            single(&a).is_none() || single(&a) != single(&b),
+            "both runs on CPU {a}"
+        );
     }
     let _ = std::fs::remove_dir_all(&d);
 }

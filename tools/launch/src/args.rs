@@ -56,11 +56,14 @@ pub struct LaunchArgs {
     /// process): the experiments' trials, which have no faults to survive.
     #[arg(long)]
     pub no_standby: bool,
-    /// Lockstep: give each process the launch file's `cpus` (CPU affinity
-    /// only; `priority` and `mlock` stay realtime-only), as realtime does.
-    /// The chain then hands each cycle on within one CPU, and a single run
-    /// is about 10 % faster (BENCHMARKS.md, "Speed"). Leave it off when several
-    /// runs share the machine: they would share that CPU.
-    #[arg(long, conflicts_with = "realtime")]
+    /// Lockstep: give each process the launch file's `cpus` as they are
+    /// (CPU affinity only; `priority` and `mlock` stay realtime-only).
+    /// Without it, a lockstep run leases one free CPU for its chain (the
+    /// launch file's `cpus` moved there), so that runs side by side each
+    /// get their own (BENCHMARKS.md, "Speed").
+    #[arg(long, conflicts_with_all = ["realtime", "no_pin"])]
     pub pin: bool,
+    /// Lockstep: no CPU affinity at all (the scheduler places every process).
+    #[arg(long, conflicts_with = "realtime")]
+    pub no_pin: bool,
 }

@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use capstep_interfaces::config::ConfigError;
 
 use super::config::{LaunchConfig, Mode, Restart};
-use super::plan::{plan, RunSettings, SIMULATOR};
+use super::plan::{plan, Pin, RunSettings, SIMULATOR};
 
 fn parse(text: &str) -> Result<LaunchConfig, ConfigError> {
     LaunchConfig::parse("t/launch.toml", Path::new("."), text)
@@ -159,7 +159,7 @@ fn settings() -> RunSettings {
         nodes: ["simulator", "estimator", "balance", "motion", "logger"]
             .map(String::from)
             .to_vec(),
-        pin: false,
+        pin: Pin::Off,
     }
 }
 
@@ -242,7 +242,7 @@ fn pin_keeps_only_the_affinity_in_lockstep() {
     let c = parse("[process.estimator]\npriority = 80\ncpus = [1]\nmlock = true\n").unwrap();
     let s = RunSettings {
         mode: Mode::Lockstep,
-        pin: true,
+        pin: Pin::LaunchFile,
         ..settings()
     };
     let p = plan(&c, &s, Path::new("/x/capstep")).unwrap();
@@ -255,6 +255,39 @@ fn pin_keeps_only_the_affinity_in_lockstep() {
         }
     );
     assert!(!est.env.contains_key(super::rt::MLOCK_ENV));
+}
+
+#[test]
+fn a_leased_cpu_moves_the_chain_there_and_the_rest_to_its_home() {
+    let c = parse(
+        "[process.estimator]\npriority = 80\ncpus = [1]\n\
+         [process.balance]\ncpus = [0]\n",
+    )
+    .unwrap();
+    let s = RunSettings {
+        pin: Pin::Leased { home: 1, cpu: 0 },
+        ..settings()
+    };
+    let p = plan(&c, &s, Path::new("/x/capstep")).unwrap();
+    let cpus = |n: &str| p.iter().find(|q| q.name == n).unwrap().rt.clone();
+    let only = |c: usize| super::rt::RtSpec {
+        cpus: Some(vec![c]),
+        ..Default::default()
+    };
+    assert_eq!(cpus("estimator"), only(0));
+    assert_eq!(cpus("balance"), only(1));
+    // Realtime ignores the lease: the launch file's keys as they are.
+    let rt = plan(
+        &c,
+        &RunSettings {
+            mode: Mode::Realtime,
+            ..s
+        },
+        Path::new("/x/capstep"),
+    )
+    .unwrap();
+    let est = rt.into_iter().find(|q| q.name == "estimator").unwrap();
+    assert_eq!((est.rt.priority, est.rt.cpus), (Some(80), Some(vec![1])));
 }
 
 #[test]

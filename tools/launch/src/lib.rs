@@ -17,6 +17,7 @@ mod config;
 pub mod control;
 pub mod control_client;
 mod faults;
+pub mod lease;
 mod monitor;
 mod node_flags;
 mod output;

@@ -49,8 +49,21 @@ pub struct RunSettings {
     /// The `capstep node` subcommands of this executable; a process without
     /// `program` must name one. Empty: not checked.
     pub nodes: Vec<String>,
-    /// Lockstep: apply the launch file's `cpus` (`capstep launch --pin`).
-    pub pin: bool,
+    /// Lockstep: where the processes may run.
+    pub pin: Pin,
+}
+
+/// Where a lockstep run's processes may run. Realtime applies the launch
+/// file's real-time keys as they are.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Pin {
+    /// Any CPU (`--no-pin`, a launch file without `cpus`, or every CPU leased).
+    Off,
+    /// The launch file's `cpus` as they are (`--pin`).
+    LaunchFile,
+    /// The launch file's `cpus` with the chain's CPU `home` swapped for the
+    /// leased `cpu` (the default, `lease`).
+    Leased { home: usize, cpu: usize },
 }
 
 /// One process, ready to spawn.
@@ -145,16 +158,23 @@ fn plan_one(
         env.insert("CAPSTEP_PARAMS_JSON".to_owned(), j.clone());
     }
     // Real-time keys serve deadlines: a lockstep run has none, and SCHED_FIFO
-    // processes stepping as fast as they can would starve their CPU. With
-    // `pin`, lockstep keeps the affinity: the chain's hand-offs stay on one
-    // CPU instead of waking another.
-    let rt = match run.mode {
-        Mode::Realtime => p.rt.clone(),
-        Mode::Lockstep if run.pin => super::rt::RtSpec {
-            cpus: p.rt.cpus.clone(),
-            ..Default::default()
-        },
-        Mode::Lockstep => super::rt::RtSpec::default(),
+    // processes stepping as fast as they can would starve their CPU. Pinned,
+    // lockstep keeps the affinity: the chain's hand-offs stay on one CPU
+    // instead of waking another (`lease`).
+    let lockstep_cpus = |cpus: &Option<Vec<usize>>| super::rt::RtSpec {
+        cpus: cpus.clone(),
+        ..Default::default()
+    };
+    let rt = match (run.mode, run.pin) {
+        (Mode::Realtime, _) => p.rt.clone(),
+        (Mode::Lockstep, Pin::Off) => super::rt::RtSpec::default(),
+        (Mode::Lockstep, Pin::LaunchFile) => lockstep_cpus(&p.rt.cpus),
+        (Mode::Lockstep, Pin::Leased { home, cpu }) => lockstep_cpus(
+            &p.rt
+                .cpus
+                .as_ref()
+                .map(|c| super::lease::remap(c, home, cpu)),
+        ),
     };
     env.extend(rt.env());
     env.extend(p.env.iter().map(|(k, v)| (k.clone(), v.clone())));

@@ -13,9 +13,10 @@ use super::child::{describe_exit, spawn, stop_all, Running, STOP_GRACE};
 use super::cleanup::{clean_instance, describe_node};
 use super::config::{LaunchConfig, Mode};
 use super::faults::Faults;
+use super::lease::{self, CpuLease};
 use super::node_flags::LOGGER;
 use super::output::Console;
-use super::plan::{plan, Planned, RunSettings, SIMULATOR};
+use super::plan::{plan, Pin, Planned, RunSettings, SIMULATOR};
 use super::report::{LaunchInfo, LaunchReport, LogInfo, SimReport};
 use super::status_line::StatusLine;
 use super::supervisor::Supervisor;
@@ -71,7 +72,35 @@ fn run_settings(cfg: &LaunchConfig, args: &LaunchArgs) -> RunSettings {
         log: args.log.clone().or_else(|| cfg.log.clone()),
         foxglove: args.foxglove.clone(),
         nodes: crate::NODES.iter().map(|n| n.to_string()).collect(),
-        pin: args.pin,
+        pin: Pin::Off,
+    }
+}
+
+/// The CPU the launch file gives the chain: the simulator's first in
+/// `cpus`, else the first of any process; `None` when no process has `cpus`.
+fn chain_home(cfg: &LaunchConfig) -> Option<usize> {
+    let first =
+        |p: &super::config::ProcessSpec| p.rt.cpus.as_ref().and_then(|c| c.first().copied());
+    let sim = cfg.processes.iter().find(|p| p.name == SIMULATOR);
+    sim.and_then(first)
+        .or_else(|| cfg.processes.iter().filter(|p| p.enabled).find_map(first))
+}
+
+/// Where this run's processes may run, and the CPU lease that holds it
+/// (see [`lease`]). A realtime run or `--pin` only marks the chain's CPU as
+/// taken, when it is free, so that lockstep runs beside it go elsewhere.
+fn pin_for(cfg: &LaunchConfig, args: &LaunchArgs, mode: Mode) -> (Pin, Option<CpuLease>) {
+    let Some(home) = chain_home(cfg) else {
+        return (Pin::Off, None);
+    };
+    match mode {
+        Mode::Realtime => (Pin::Off, lease::take(home, &[home])),
+        Mode::Lockstep if args.no_pin => (Pin::Off, None),
+        Mode::Lockstep if args.pin => (Pin::LaunchFile, lease::take(home, &[home])),
+        Mode::Lockstep => match lease::take(home, &lease::allowed_cpus()) {
+            Some(l) => (Pin::Leased { home, cpu: l.cpu }, Some(l)),
+            None => (Pin::Off, None),
+        },
     }
 }
 
@@ -83,7 +112,9 @@ pub fn run(mut cfg: LaunchConfig, args: LaunchArgs) -> anyhow::Result<ExitCode> 
             p.standby = false;
         }
     }
-    let settings = run_settings(&cfg, &args);
+    let mut settings = run_settings(&cfg, &args);
+    let (pin, _lease) = pin_for(&cfg, &args, settings.mode);
+    settings.pin = pin;
     let (instance, mode) = (settings.instance.clone(), settings.mode);
     let sim_report = settings.sim_report.clone();
     let _ = std::fs::remove_file(&sim_report);
@@ -117,6 +148,13 @@ pub fn run(mut cfg: LaunchConfig, args: LaunchArgs) -> anyhow::Result<ExitCode> 
         cfg.control_hz,
         cfg.physics_hz
     ));
+    if mode == Mode::Lockstep {
+        if let Pin::Leased { cpu, .. } = settings.pin {
+            console.note(&format!(
+                "lockstep: the chain on CPU {cpu} (leased; --no-pin: any CPU)"
+            ));
+        }
+    }
     if let Some(l) = &settings.log {
         if !planned.iter().any(|p| p.name == LOGGER) {
             console.note(&format!(

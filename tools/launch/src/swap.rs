@@ -189,7 +189,7 @@ mod tests {
             log: None,
             foxglove: None,
             nodes: Vec::new(),
-            pin: false,
+            pin: crate::plan::Pin::Off,
         };
         let mut p = crate::plan::plan(&cfg, &settings, std::path::Path::new("/bin/sh"))
             .unwrap()
