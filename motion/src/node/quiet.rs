@@ -3,10 +3,13 @@
 
 use std::time::{Duration, Instant};
 
-use capstep_interfaces::bus::{monotonic_ns, stop_requested, BusError};
+use capstep_interfaces::bus::{monotonic_ns, poll_until, BusError, Wake};
 use capstep_interfaces::messages::Sensors;
 
 use super::Motion;
+
+/// The longest sleep between looks at the stop flag.
+const NAP: Duration = Duration::from_millis(10);
 
 impl Motion<'_> {
     /// Quiet: the next cycle's Sensors, looked for every [`Motion::quiet`]
@@ -17,19 +20,23 @@ impl Motion<'_> {
             .last_stamp_ns
             .filter(|_| self.paced)
             .map(|s| s + self.period.as_nanos() as u64);
-        loop {
-            if stop_requested() {
+        if let Some(due) = due_ns {
+            let until = Instant::now() + Duration::from_nanos(due.saturating_sub(monotonic_ns()));
+            if poll_until(until, NAP, || Ok(false))? == Wake::Stop {
                 return Ok(None);
             }
-            let now = monotonic_ns();
-            let wait = match due_ns {
-                Some(due) if now < due => Duration::from_nanos(due - now),
-                _ => match self.ports.sensors.try_recv()? {
-                    Some(s) => return Ok(Some(s)),
-                    None => every,
-                },
+        }
+        let mut got = None;
+        loop {
+            let ready = || {
+                got = self.ports.sensors.try_recv()?;
+                Ok(got.is_some())
             };
-            std::thread::sleep(wait.min(Duration::from_millis(10)));
+            match poll_until(Instant::now() + NAP, every, ready)? {
+                Wake::Ready => return Ok(got),
+                Wake::Stop => return Ok(None),
+                Wake::Timeout => {}
+            }
         }
     }
 
