@@ -141,7 +141,7 @@ mod tests {
     fn eq16_restores_the_nominal_exchange_speed() {
         let p = Params::default();
         let mut m = nominal_start(&p);
-        m.y = 0.07;
+        m.y = 0.06; // outside the inhibition window
         m.yd = -0.08; // energy differs from the nominal
         let z = zmp_eq16(&p, &m).unwrap();
         let t = step_time(&p, &m, z).unwrap();

@@ -67,8 +67,12 @@ pub struct Params {
     /// exchange, T is at least this minus the time since. Default 0.25.
     pub t_min: f64,
     /// Lateral-ZMP inhibition window around the support exchange, m: for
-    /// |c_y − s_y| below it the singular eq. (16) is not used (paper §VII-A).
-    /// Default 0.01 (≈ 0.02 s of nominal lateral motion).
+    /// |c_y − s_y| below it the singular eq. (16) is not used (paper §VII-A;
+    /// capstep's law fades it out over this distance instead). Default 0.02,
+    /// the last ~0.1 s before the exchange walking on the spot: measured
+    /// against 0.01–0.03 in the pipeline (BENCHMARKS.md, "The paper's gait"),
+    /// the smallest window at which the undisturbed walk keeps z_y at rest in
+    /// every direction, with no fall over the noise seeds.
     pub zmp_y_inhibit: f64,
     /// capstep: least distance of the lateral pivot from the lateral capture
     /// point (on the support-foot side), m, so that the CoM turns back and
@@ -101,7 +105,7 @@ impl Default for Params {
             step_y: [0.06, 0.30],
             theta_max: 0.5,
             t_min: 0.25,
-            zmp_y_inhibit: 0.01,
+            zmp_y_inhibit: 0.02,
             cp_margin: 0.005,
             t_max: 1.0,
             law: Law::Capstep,

@@ -81,7 +81,7 @@ fn literal_paper_law_loses_small_inward_pushes() {
         lambda: 1,
         phase: 0.1,
         dir: -std::f64::consts::FRAC_PI_2,
-        dv: 0.1,
+        dv: 0.15,
     };
     let paper = Params {
         law: Law::Paper,

@@ -8,12 +8,13 @@
 //! 3. the paper's 3 N·s lateral pushes recovered in 1 step, its 6 N·s
 //!    sagittal pushes in ≤ 4.
 //!
-//! Three are not met yet, and are asserted at what the robot does today so
-//! that it does not get worse (BENCHMARKS.md, "The paper's gait"): mean |z_y|
-//! walking sideways and diagonally (17 % and 19 % of the bound), the step-time
-//! std (5.1 ms on the spot, up to 9.9 ms walking, against 5; touch-downs are seen
-//! at the 5 ms control cycle) and the pushes (3, 2, 3 and 5, 5, 4 steps). The true
-//! CoP's offset from z (`cop_minus_z`, target 0) is bounded at today's too.
+//! Not met yet, and asserted at what the robot does today so that it does
+//! not get worse (BENCHMARKS.md, "The paper's gait"): the step-time std (up
+//! to 5.6 ms walking, against 5; touch-downs are seen at the 5 ms control
+//! cycle) and the lateral pushes by the report's grade (3, 2, 3 steps; by the
+//! paper's criterion, the CoM's oscillation amplitude, they meet the target).
+//! The true CoP's offset from z (`cop_minus_z`, target 0) is bounded at
+//! today's too.
 
 use std::path::{Path, PathBuf};
 
@@ -38,29 +39,24 @@ fn f(v: &Value) -> f64 {
     v.as_f64().unwrap_or(f64::NAN)
 }
 
-/// Today's bound on mean |z_y| walking with V_y ≠ 0, as a share of the
-/// lateral bound (the target is 0.15).
-const SIDEWAYS_ZY: f64 = 0.25;
-
 /// Today's bound on the step-time std, s (the target is 0.005).
-const STEP_TIME_STD: f64 = 0.012;
+const STEP_TIME_STD: f64 = 0.008;
 
 /// Today's bound on the steps to recover from a lateral push (the target is
 /// 1).
 const LATERAL_STEPS: u64 = 3;
 
-/// Today's bound on the steps to recover from a lateral push by the paper's
-/// criterion, the CoM's oscillation amplitude (the report's
-/// `amplitude_steps_to_recover`; the target is 1, the ideal pendulum's:
-/// `balance/src/grade.rs`). At 12 phases 21 of 36 take 1 and
-/// all ≤ 2; these 2, 1 and 2.
-const LATERAL_AMPLITUDE_STEPS: u64 = 2;
+/// The steps to recover from a lateral push by the paper's criterion, the
+/// CoM's oscillation amplitude (the report's `amplitude_steps_to_recover`):
+/// the target, 1. These take 0, 1 and 0; at 12 phases 27 of 36 take 1 and 35
+/// ≤ 2 (`scripts/fig5-phases.sh`).
+const LATERAL_AMPLITUDE_STEPS: u64 = 1;
 
-/// Today's bound on the steps to recover from a sagittal push (the target is
-/// 4). paper-fig5's three are one sample of a grade that turns on the push's
-/// phase: at 12 phases (`scripts/fig5-phases.sh`) 33 of 36 take ≤ 4 and all
-/// ≤ 6, these 5, 5 and 4 (BENCHMARKS.md, "The paper's gait").
-const SAGITTAL_STEPS: u64 = 5;
+/// The steps to recover from a sagittal push: the target, 4. paper-fig5's
+/// three are one sample of a grade that turns on the push's phase: these
+/// take 3, 4 and 4; at 12 phases 28 of 36 take ≤ 4 and all ≤ 6 (BENCHMARKS.md,
+/// "The paper's gait").
+const SAGITTAL_STEPS: u64 = 4;
 
 /// Today's bounds on the true CoP's offset from z in single support, m: its
 /// mean on each axis (12–20 mm towards the CoM, 2–23 mm ahead today) and its
@@ -79,9 +75,7 @@ fn assert_walks_its_plan(seg: &Value) {
         "too few cycles: {what}"
     );
     let [zx, zy] = [f(&seg["zmp_abs_mean"][0]), f(&seg["zmp_abs_mean"][1])];
-    let sideways = f(&seg["commanded"][1]) != 0.0;
-    let share = if sideways { SIDEWAYS_ZY } else { 0.15 };
-    assert!(zy <= share * lateral, "mean |z_y| {zy}: {what}");
+    assert!(zy <= 0.15 * lateral, "mean |z_y| {zy}: {what}");
     assert!(zx <= 0.15 * sagittal, "mean |z_x| {zx}: {what}");
     assert!(f(&seg["zmp_at_bound"][1]) <= 0.02, "{what}");
     let td = &seg["touchdown_error_ms"];
@@ -125,9 +119,9 @@ fn walks_its_plan(name: &str, file: &str, segments: usize) -> Value {
 fn paper_fig5_walks_its_plan_and_recovers_the_papers_pushes() {
     // Walking on the spot between the pushes, then forward.
     let r = walks_its_plan("fig5", "paper-fig5.toml", 2);
-    // Three 3 N·s pushes from the side, each recovered in one step (today:
-    // in LATERAL_STEPS); three 6 N·s from behind, in at most four (today:
-    // in SAGITTAL_STEPS).
+    // Three 3 N·s pushes from the side, each recovered in one step (by the
+    // report's grade today: in LATERAL_STEPS); three 6 N·s from behind, in
+    // at most four.
     let pushes = r["pushes"].as_array().unwrap();
     assert_eq!(pushes.len(), 6);
     for (i, p) in pushes.iter().enumerate() {
