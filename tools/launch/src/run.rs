@@ -43,8 +43,9 @@ enum End {
     Failed(String),
 }
 
-/// The values of this run: command-line flags over the launch file.
-fn run_settings(cfg: &LaunchConfig, args: &LaunchArgs) -> RunSettings {
+/// The values of this run: command-line flags over the launch file; and the
+/// CPU lease its placement holds, to keep for the run ([`pin_for`]).
+fn run_settings(cfg: &LaunchConfig, args: &LaunchArgs) -> (RunSettings, Option<CpuLease>) {
     let instance = args
         .instance
         .clone()
@@ -61,7 +62,8 @@ fn run_settings(cfg: &LaunchConfig, args: &LaunchArgs) -> RunSettings {
         "capstep-{instance}-{}-sim-report.json",
         std::process::id()
     ));
-    RunSettings {
+    let (pin, lease) = pin_for(cfg, args, mode);
+    let settings = RunSettings {
         instance,
         control_hz: cfg.control_hz,
         physics_hz: cfg.physics_hz,
@@ -72,8 +74,9 @@ fn run_settings(cfg: &LaunchConfig, args: &LaunchArgs) -> RunSettings {
         log: args.log.clone().or_else(|| cfg.log.clone()),
         foxglove: args.foxglove.clone(),
         nodes: crate::NODES.iter().map(|n| n.to_string()).collect(),
-        pin: Pin::Off,
-    }
+        pin,
+    };
+    (settings, lease)
 }
 
 /// The CPU the launch file gives the chain: the simulator's first in
@@ -112,9 +115,7 @@ pub fn run(mut cfg: LaunchConfig, args: LaunchArgs) -> anyhow::Result<ExitCode> 
             p.standby = false;
         }
     }
-    let mut settings = run_settings(&cfg, &args);
-    let (pin, _lease) = pin_for(&cfg, &args, settings.mode);
-    settings.pin = pin;
+    let (settings, _lease) = run_settings(&cfg, &args);
     let (instance, mode) = (settings.instance.clone(), settings.mode);
     let sim_report = settings.sim_report.clone();
     let _ = std::fs::remove_file(&sim_report);
