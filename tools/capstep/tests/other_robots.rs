@@ -1,9 +1,10 @@
 //! `capstep launch --robot URDF` walks the two other shipped robots in
 //! lockstep with the launch file retargeted to them (tools/launch/src/robot.rs):
-//! the 4 kg robot through a short walk with the scaled lateral push, the 40 kg
-//! one (offset hips, sole links, other names) through the same walk without
-//! it. Each is held to the gait issue's undisturbed targets and to velocity
-//! tracking within 20 %, and the large robot's log replays bit for bit.
+//! the 4 kg robot and the 40 kg one (offset hips, sole links, other names),
+//! each through a short walk with paper-fig5's lateral push scaled to it.
+//! Each is held to the gait issue's undisturbed targets, to velocity
+//! tracking within 20 % and to the URDF issue's lateral recovery (≤ 2 steps
+//! by the paper's criterion), and the large robot's log replays bit for bit.
 
 mod common;
 
@@ -119,20 +120,29 @@ fn the_small_robot_walks_and_recovers_from_the_scaled_push() {
     let (r, _) = run("small", "small-walk-push");
     // `capstep robot model/robot_small.urdf`: ZMP x [-0.0264, 0.0370], y ±0.0185.
     assert_gait(&r, [0.0370, 0.0185], 0.147);
+    assert_recovered_in_two(&r);
+}
+
+/// The one lateral push recovered (the report's grade), and in ≤ 2 steps by
+/// the paper's criterion (the CoM's oscillation amplitude back).
+fn assert_recovered_in_two(r: &Value) {
     let pushes = r["pushes"].as_array().unwrap();
     assert_eq!(pushes.len(), 1);
     assert_eq!(pushes[0]["recovered"], true, "{}", pushes[0]);
+    let steps = pushes[0]["amplitude_steps_to_recover"].as_u64();
+    assert!(steps.is_some_and(|n| n <= 2), "{}", pushes[0]);
 }
 
 #[test]
-fn the_large_offset_hip_robot_walks() {
-    let (r, verdicts) = run("large", "large-walk");
+fn the_large_offset_hip_robot_walks_and_recovers_from_the_scaled_push() {
+    let (r, verdicts) = run("large", "large-walk-push");
     // Replayed on the robot of the log's URDF, bit for bit.
     for v in verdicts {
         assert!(v.contains("identical"), "{v}");
     }
     // `capstep robot model/robot_large.urdf`: ZMP x [-0.0833, 0.1166], y ±0.0583.
     assert_gait(&r, [0.1166, 0.0583], 0.2546);
+    assert_recovered_in_two(&r);
     assert!(r["footsteps"].as_array().unwrap().len() >= 12, "{r}");
 }
 
