@@ -61,6 +61,9 @@ pub struct ProcessSpec {
     pub wait_ready: Option<bool>,
     pub restart: Restart,
     pub max_restarts: u64,
+    /// Only restarts in the last this many seconds count against
+    /// `max_restarts` (0: the whole run).
+    pub restart_window_s: f64,
     /// Delay before a restart, ms.
     pub backoff_ms: u64,
     /// Motion only: keep a hot standby that publishes in its place the
@@ -341,6 +344,9 @@ fn process(
         }
     };
     let max_restarts = t.u64("max_restarts")?.map_or(0, |a| a.value);
+    let restart_window_s = t
+        .non_negative_f64("restart_window_s")?
+        .map_or(0.0, |a| a.value);
     let backoff_ms = t.u64("backoff_ms")?.map_or(0, |a| a.value);
     let standby = match t.bool("standby")? {
         Some(At { value: true, line }) if name != "motion" || program.is_some() => {
@@ -379,6 +385,7 @@ fn process(
         wait_ready,
         restart,
         max_restarts,
+        restart_window_s,
         backoff_ms,
         standby,
         params,

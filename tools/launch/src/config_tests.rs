@@ -35,7 +35,7 @@ fn tmpdir(tag: &str) -> PathBuf {
 fn good_file_parses_with_defaults_and_order() {
     let c = parse(
         "control_hz = 125\nphysics_hz = 500.0\nmode = \"realtime\"\ninstance = \"run-1\"\nduration = 2.5\n\
-         [process.motion]\nargs = [\"--x\"]\nenv = { A = \"1\" }\nrestart = \"on-failure\"\nmax_restarts = 3\nbackoff_ms = 250\n\
+         [process.motion]\nargs = [\"--x\"]\nenv = { A = \"1\" }\nrestart = \"on-failure\"\nmax_restarts = 3\nrestart_window_s = 60\nbackoff_ms = 250\n\
          [process.motion.params]\nxi = 0.25\n\
          [process.helper]\nprogram = [\"sleep\", \"30\"]\nenabled = false\n",
     )
@@ -53,6 +53,8 @@ fn good_file_parses_with_defaults_and_order() {
         (m.line, m.restart, m.max_restarts, m.backoff_ms),
         (6, Restart::OnFailure, 3, 250)
     );
+    assert_eq!(m.restart_window_s, 60.0);
+    assert_eq!(c.processes[1].restart_window_s, 0.0);
     assert_eq!(m.args, ["--x"]);
     assert_eq!(m.env.get("A").map(String::as_str), Some("1"));
     assert_eq!(m.params, Some(serde_json::json!({"xi": 0.25})));
@@ -498,6 +500,16 @@ fn bad_numbers_of_every_kind_name_their_key() {
     }
     fails("[process.a]\nbackoff_ms = -5\n", 2, "backoff_ms");
     fails("[process.a]\nmax_restarts = nan\n", 2, "max_restarts");
+    fails(
+        "[process.a]\nrestart_window_s = -1\n",
+        2,
+        "restart_window_s",
+    );
+    fails(
+        "[process.a]\nrestart_window_s = \"1m\"\n",
+        2,
+        "restart_window_s",
+    );
 }
 
 #[test]

@@ -3,19 +3,51 @@
 
 use std::os::unix::process::ExitStatusExt;
 use std::process::ExitStatus;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use serde::{Deserialize, Serialize};
 
 use super::config::Restart;
 
-/// A process's restart settings (`restart`, `max_restarts`, `backoff_ms`).
+/// A process's restart settings (`restart`, `max_restarts`,
+/// `restart_window_s`, `backoff_ms`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Policy {
     pub restart: Restart,
-    /// Restarts allowed in one run; 0 with a restarting policy: unlimited.
+    /// Restarts allowed within `window`; 0 with a restarting policy: unlimited.
     pub max_restarts: u64,
+    /// Only restarts this recent count against `max_restarts` (`None`: the
+    /// whole run), as systemd's StartLimitIntervalSec: a crash loop fails
+    /// the run, rare recoveries over a long run do not.
+    pub window: Option<Duration>,
     pub backoff: Duration,
+}
+
+/// When a process was restarted.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct History(Vec<Instant>);
+
+impl History {
+    pub fn push(&mut self, at: Instant) {
+        self.0.push(at);
+    }
+
+    /// Restarts in the whole run.
+    pub fn total(&self) -> u64 {
+        self.0.len() as u64
+    }
+
+    /// Restarts that count at `now`: those within `window` before it, or all.
+    pub fn counted(&self, window: Option<Duration>, now: Instant) -> u64 {
+        match window {
+            None => self.total(),
+            Some(w) => self
+                .0
+                .iter()
+                .filter(|&&t| now.saturating_duration_since(t) < w)
+                .count() as u64,
+        }
+    }
 }
 
 /// What the supervisor does about an exit.
@@ -30,8 +62,9 @@ pub enum Decision {
 }
 
 impl Policy {
-    /// The decision for an exit `status` after `restarts` restarts so far.
-    /// A failure is a non-zero exit status or a signal.
+    /// The decision for an exit `status` after `restarts` restarts that
+    /// count ([`History::counted`]). A failure is a non-zero exit status or
+    /// a signal.
     pub fn decide(&self, status: &ExitStatus, restarts: u64) -> Decision {
         let failed = !status.success();
         let wants = match self.restart {
@@ -47,8 +80,11 @@ impl Policy {
             };
         }
         if self.max_restarts > 0 && restarts >= self.max_restarts {
+            let within = self.window.map_or_else(String::new, |w| {
+                format!(" in {} s (restart_window_s)", w.as_secs_f64())
+            });
             return Decision::Fail(format!(
-                "gave up after {restarts} restart(s) (max_restarts = {})",
+                "gave up after {restarts} restart(s){within} (max_restarts = {})",
                 self.max_restarts
             ));
         }
@@ -109,8 +145,41 @@ mod tests {
         Policy {
             restart,
             max_restarts: max,
+            window: None,
             backoff: Duration::from_millis(ms),
         }
+    }
+
+    #[test]
+    fn only_restarts_within_the_window_count() {
+        let t0 = Instant::now();
+        let s = Duration::from_secs(1);
+        let mut h = History::default();
+        for at in [0, 100, 250, 252] {
+            h.push(t0 + at * s);
+        }
+        let now = t0 + 253 * s;
+        assert_eq!(h.total(), 4);
+        assert_eq!(h.counted(None, now), 4);
+        assert_eq!(h.counted(Some(60 * s), now), 2);
+        // A restart exactly one window old no longer counts.
+        assert_eq!(h.counted(Some(3 * s), now), 1);
+        assert_eq!(h.counted(Some(s), now), 0);
+        let windowed = Policy {
+            window: Some(60 * s),
+            ..policy(Restart::OnFailure, 3, 0)
+        };
+        let sigkill = killed(9);
+        assert_eq!(
+            windowed.decide(&sigkill, h.counted(windowed.window, now)),
+            Decision::Restart(Duration::ZERO)
+        );
+        h.push(now);
+        h.push(now);
+        assert!(matches!(
+            windowed.decide(&sigkill, h.counted(windowed.window, now)),
+            Decision::Fail(w) if w.contains("after 4 restart(s) in 60 s")
+        ));
     }
 
     #[test]

@@ -13,6 +13,7 @@ use std::ffi::OsString;
 use std::time::{Duration, Instant};
 
 use super::plan::Planned;
+use super::restart::{History, Policy};
 use super::rt::RtSpec;
 
 /// The standby's name on the console and in `capstep status`.
@@ -27,35 +28,42 @@ pub struct Standby {
     motion: Planned,
     /// Index of motion in the plan (for the console's colour).
     pub index: usize,
-    /// Standbys started so far, and how many may be.
-    pub starts: u64,
-    pub max_starts: u64,
+    /// When standbys were started.
+    starts: History,
+    /// How many may be started within `window` (`None`: any number).
+    max_starts: Option<u64>,
+    window: Option<Duration>,
     last_start: Option<Instant>,
 }
 
 impl Standby {
     /// The slot for motion's plan, when it asks for a standby. Each
-    /// restart of motion may use a standby, plus the first one.
-    pub fn of(planned: &[Planned], max_restarts: u64) -> Option<Self> {
+    /// restart of motion that its `policy` allows may use a standby, plus
+    /// the first one.
+    pub fn of(planned: &[Planned], policy: &Policy) -> Option<Self> {
         let index = planned.iter().position(|p| p.name == "motion")?;
         planned[index].standby.then(|| Self {
             motion: planned[index].clone(),
             index,
-            starts: 0,
-            max_starts: max_restarts + 1,
+            starts: History::default(),
+            max_starts: (policy.max_restarts > 0).then_some(policy.max_restarts + 1),
+            window: policy.window,
             last_start: None,
         })
     }
 
     /// True when a new standby may start now.
     pub fn may_start(&self, now: Instant) -> bool {
-        self.starts < self.max_starts && self.last_start.is_none_or(|t| now - t >= RETRY)
+        self.max_starts
+            .is_none_or(|m| self.starts.counted(self.window, now) < m)
+            && self.last_start.is_none_or(|t| now - t >= RETRY)
     }
 
     /// The standby's command line, watching `pid`; counts the start.
     pub fn plan(&mut self, pid: u32, cpus: usize) -> Planned {
-        self.starts += 1;
-        self.last_start = Some(Instant::now());
+        let now = Instant::now();
+        self.starts.push(now);
+        self.last_start = Some(now);
         let mut p = self.motion.clone();
         p.name = STANDBY.to_owned();
         p.wait_ready = false;
@@ -104,6 +112,56 @@ fn off_the_chain(rt: &RtSpec, cpus: usize) -> RtSpec {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::config::Restart;
+
+    fn motion() -> Vec<Planned> {
+        vec![Planned {
+            name: "motion".into(),
+            program: "capstep".into(),
+            args: Vec::new(),
+            env: Default::default(),
+            is_node: true,
+            wait_ready: true,
+            rt: RtSpec::default(),
+            console_input: false,
+            standby: true,
+        }]
+    }
+
+    fn policy(max_restarts: u64, window: Option<Duration>) -> Policy {
+        Policy {
+            restart: Restart::OnFailure,
+            max_restarts,
+            window,
+            backoff: Duration::ZERO,
+        }
+    }
+
+    /// Starts standbys as fast as the retry allows until refused; how many.
+    fn starts(policy: &Policy, for_s: u64) -> u64 {
+        let mut s = Standby::of(&motion(), policy).unwrap();
+        let t0 = Instant::now() + Duration::from_secs(10_000);
+        let mut n = 0;
+        for i in 0..for_s {
+            let now = t0 + Duration::from_secs(i);
+            if s.may_start(now) {
+                s.starts.push(now);
+                s.last_start = Some(now);
+                n += 1;
+            }
+        }
+        n
+    }
+
+    #[test]
+    fn standbys_are_limited_as_the_restarts_they_serve() {
+        // The first standby and one per allowed restart: over the run, or
+        // per window; none when restarts are unlimited.
+        assert_eq!(starts(&policy(3, None), 300), 4);
+        let minute = Some(Duration::from_secs(60));
+        assert_eq!(starts(&policy(3, minute), 300), 20);
+        assert_eq!(starts(&policy(0, None), 300), 300);
+    }
 
     #[test]
     fn the_standby_runs_off_the_chains_cpus() {

@@ -35,7 +35,7 @@ use super::faults::Faults;
 use super::monitor::Monitor;
 use super::output::Console;
 use super::plan::{Planned, SIMULATOR};
-use super::restart::{code_and_signal, Decision, Policy, RestartRecord};
+use super::restart::{code_and_signal, Decision, History, Policy, RestartRecord};
 use super::standby::{Standby, STANDBY};
 use super::swap::{replacement, SwapJob, SwapRecord, OLD_EXIT_WAIT};
 use super::watchdog::{Stall, Watchdog};
@@ -66,7 +66,8 @@ pub struct Supervisor {
     control: Option<Server>,
     pending: Vec<Pending>,
     job: Option<SwapJob>,
-    restart_count: BTreeMap<String, u64>,
+    /// When each process was restarted (a standby's takeover counts).
+    restart_history: BTreeMap<String, History>,
     /// Motion's hot standby, when the launch file asks for one.
     standby: Option<Standby>,
     watchdog: Option<Watchdog>,
@@ -100,17 +101,14 @@ impl Supervisor {
                     Policy {
                         restart: p.restart,
                         max_restarts: p.max_restarts,
+                        window: (p.restart_window_s > 0.0)
+                            .then(|| Duration::from_secs_f64(p.restart_window_s)),
                         backoff: Duration::from_millis(p.backoff_ms),
                     },
                 )
             })
             .collect::<BTreeMap<_, _>>();
-        let standby = Standby::of(
-            planned,
-            policies
-                .get("motion")
-                .map_or(0, |p: &Policy| p.max_restarts),
-        );
+        let standby = policies.get("motion").and_then(|p| Standby::of(planned, p));
         let control = match Server::start(instance) {
             Ok(s) => Some(s),
             Err(e) => {
@@ -129,7 +127,7 @@ impl Supervisor {
             control,
             pending: Vec::new(),
             job: None,
-            restart_count: BTreeMap::new(),
+            restart_history: BTreeMap::new(),
             standby,
             watchdog: Watchdog::new(
                 cfg.watchdog_cycles,
@@ -169,6 +167,11 @@ impl Supervisor {
         self.monitor = None;
     }
 
+    /// Restarts of `name` in the whole run.
+    fn restarts_of(&self, name: &str) -> u64 {
+        self.restart_history.get(name).map_or(0, History::total)
+    }
+
     fn now(&self) -> (Option<f64>, Option<u64>) {
         let h = self.monitor.as_ref().and_then(|m| m.now);
         (h.map(|h| h.t), h.map(|h| h.k))
@@ -184,7 +187,7 @@ impl Supervisor {
                 old_pid,
                 code,
                 signal,
-                restarts: self.restart_count.get(name).copied().unwrap_or(0) as u32,
+                restarts: self.restarts_of(name) as u32,
                 ..ProcessEvent::default()
             });
         }
@@ -292,12 +295,16 @@ impl Supervisor {
         }
         self.event(EVENT_EXITED, &name, pid, 0, Some(code_and_signal(&st)));
         let (at, cycle) = self.now();
-        let count = self.restart_count.get(&name).copied().unwrap_or(0);
         let policy = self.policies.get(&name).copied().unwrap_or(Policy {
             restart: super::config::Restart::Never,
             max_restarts: 0,
+            window: None,
             backoff: Duration::ZERO,
         });
+        let count = self
+            .restart_history
+            .get(&name)
+            .map_or(0, |h| h.counted(policy.window, Instant::now()));
         let at_text = at.map_or_else(String::new, |t| format!(" at sim time {t:.3} s"));
         let decision = match policy.decide(&st, count) {
             // A new logger would start the log file over, and the run does
@@ -340,7 +347,7 @@ impl Supervisor {
                 self.console.note(&format!(
                     "{name} (pid {pid}) died{at_text}: {how}; restarting in {} ms (restart {})",
                     backoff.as_millis(),
-                    count + 1
+                    self.restarts_of(&name) + 1
                 ));
                 children[i].retired = Some(format!("died: {how}; restarted"));
                 self.pending.push(Pending {
@@ -496,7 +503,10 @@ impl Supervisor {
                 Ok(r) => {
                     p.record.new_pid = r.child.id();
                     p.record.downtime_s = p.seen.elapsed().as_secs_f64();
-                    *self.restart_count.entry(p.name.clone()).or_default() += 1;
+                    self.restart_history
+                        .entry(p.name.clone())
+                        .or_default()
+                        .push(Instant::now());
                     self.console.note(&format!(
                         "restarted {} (pid {}, was {})",
                         p.name, p.record.new_pid, p.record.old_pid
@@ -539,7 +549,10 @@ impl Supervisor {
                 self.console.note(&format!("motion (pid {new_pid}): {w}"));
             }
         }
-        *self.restart_count.entry("motion".into()).or_default() += 1;
+        self.restart_history
+            .entry("motion".into())
+            .or_default()
+            .push(Instant::now());
         let at_text = at.map_or_else(String::new, |t| format!(" at sim time {t:.3} s"));
         self.console.note(&format!(
             "motion (pid {old_pid}) died{at_text}: {cause}; its standby (pid {new_pid}) took over"
@@ -787,7 +800,7 @@ impl Supervisor {
                 "state": state,
                 "current": c.retired.is_none() && !swapping,
                 "uptime_s": c.started.elapsed().as_secs_f64(),
-                "restarts": self.restart_count.get(&c.name).copied().unwrap_or(0),
+                "restarts": self.restarts_of(&c.name),
                 "last_cycle": last,
             }));
         }
