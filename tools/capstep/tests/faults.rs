@@ -280,3 +280,102 @@ fn the_standby_adds_no_listener_to_the_chains_topics() {
         assert_eq!(without, [2, 1, 0], "{mode}: Sensors, StepPlan, MotionState");
     }
 }
+
+/// The shipped launch file with the estimator's restart budget set to one
+/// restart within `window_s`, written into `dir`.
+fn launch_file_with_one_restart_in(dir: &std::path::Path, window_s: f64) -> std::path::PathBuf {
+    let shipped = concat!(env!("CARGO_MANIFEST_DIR"), "/../../launch.toml");
+    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../../");
+    // Relative paths resolve against the launch file's own directory.
+    let text = std::fs::read_to_string(shipped)
+        .unwrap()
+        .replace("scenario = \"", &format!("scenario = \"{root}"));
+    let (head, rest) = text.split_once("[process.estimator]\n").unwrap();
+    let (section, tail) = rest.split_once("[process.estimator.params]").unwrap();
+    let section = section
+        .replace("max_restarts = 3 ", "max_restarts = 1 ")
+        .replace(
+            "restart_window_s = 60.0 ",
+            &format!("restart_window_s = {window_s:?} "),
+        );
+    assert!(section.contains("max_restarts = 1 "), "{section}");
+    assert!(section.contains(&format!("restart_window_s = {window_s:?} ")));
+    let path = dir.join("launch.toml");
+    std::fs::write(
+        &path,
+        format!("{head}[process.estimator]\n{section}[process.estimator.params]{tail}"),
+    )
+    .unwrap();
+    path
+}
+
+/// `max_restarts` counts the restarts within `restart_window_s`: with one
+/// allowed per 60 s, the estimator killed twice fails the run (a crash
+/// loop); with one per 0.3 s, two kills at least 0.6 wall seconds apart
+/// are both restarted and the walk goes on to its end.
+#[test]
+fn only_restarts_within_the_window_count_against_max_restarts() {
+    use nix::sys::signal::{kill, Signal};
+    use nix::unistd::Pid;
+    for (window_s, crash_loop) in [(60.0, true), (0.3, false)] {
+        let tag = if crash_loop { "window60" } else { "window03" };
+        let d = common::dir(tag);
+        let launch_file = launch_file_with_one_restart_in(&d, window_s);
+        let inst = format!("{tag}-{}", std::process::id());
+        let (log, rep) = (d.join("run.mcap"), d.join("report.json"));
+        let scenario = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../scenarios/swap-pushes.toml"
+        );
+        let launcher =
+            common::spawn_lockstep_launch(Some(&launch_file), &inst, scenario, &log, &rep);
+        let k = common::cycles_in(2.0);
+        let s = common::wait_status(&inst, "the walk runs", |s| {
+            s["sim"]["k"].as_u64() >= Some(k)
+        });
+        let (first, _) = current(&s, "estimator");
+        kill(Pid::from_raw(first as i32), Signal::SIGKILL).unwrap();
+        let s = common::wait_status(&inst, "restarted", |s| current(s, "estimator").1 == 1);
+        let restarted = std::time::Instant::now();
+        let (second, _) = current(&s, "estimator");
+        assert_ne!(second, first);
+        // 1 s after the push at 3.8 s, as the test above kills it; and
+        // further apart than the short window, well within the long one.
+        let k = common::cycles_in(4.8);
+        common::wait_status(&inst, "1 s after the push", |s| {
+            s["sim"]["k"].as_u64() >= Some(k)
+        });
+        std::thread::sleep(Duration::from_millis(600).saturating_sub(restarted.elapsed()));
+        kill(Pid::from_raw(second as i32), Signal::SIGKILL).unwrap();
+        let out = launcher.wait_with_output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        let r: Value = serde_json::from_str(&std::fs::read_to_string(&rep).unwrap()).unwrap();
+        let restarts = r["restarts"].as_array().unwrap();
+        if crash_loop {
+            assert_eq!(out.status.code(), Some(2), "{err}");
+            let outcome = r["outcome"].as_str().unwrap();
+            assert!(
+                outcome.starts_with("failed: estimator exited unexpectedly")
+                    && outcome.contains(
+                        "gave up after 1 restart(s) in 60 s (restart_window_s) (max_restarts = 1)"
+                    ),
+                "{outcome}"
+            );
+            assert_eq!(restarts.len(), 1, "{r}");
+        } else {
+            assert_eq!(r["outcome"], "completed", "{err}");
+            assert_eq!(out.status.code(), Some(0), "{err}");
+            assert_eq!(r["cycles"], common::cycles_in(20.0));
+            assert_eq!(restarts.len(), 2, "{r}");
+            assert!(
+                restarts
+                    .iter()
+                    .all(|x| x["process"] == "estimator"
+                        && x["cause"] == "killed by signal 9 (SIGKILL)"),
+                "{r}"
+            );
+            assert_eq!(r["fell"], false, "{r}");
+        }
+        let _ = std::fs::remove_dir_all(&d);
+    }
+}
