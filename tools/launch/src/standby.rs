@@ -156,7 +156,7 @@ mod tests {
     #[test]
     fn standbys_are_limited_as_the_restarts_they_serve() {
         // The first standby and one per allowed restart: over the run, or
-        // per window; none when restarts are unlimited.
+        // per window; no limit when restarts are unlimited.
         assert_eq!(starts(&policy(3, None), 300), 4);
         let minute = Some(Duration::from_secs(60));
         assert_eq!(starts(&policy(3, minute), 300), 20);
