@@ -284,12 +284,7 @@ fn the_standby_adds_no_listener_to_the_chains_topics() {
 /// The shipped launch file with the estimator's restart budget set to one
 /// restart within `window_s`, written into `dir`.
 fn launch_file_with_one_restart_in(dir: &std::path::Path, window_s: f64) -> std::path::PathBuf {
-    let shipped = concat!(env!("CARGO_MANIFEST_DIR"), "/../../launch.toml");
-    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../../");
-    // Relative paths resolve against the launch file's own directory.
-    let text = std::fs::read_to_string(shipped)
-        .unwrap()
-        .replace("scenario = \"", &format!("scenario = \"{root}"));
+    let text = common::shipped_launch_text();
     let (head, rest) = text.split_once("[process.estimator]\n").unwrap();
     let (section, tail) = rest.split_once("[process.estimator.params]").unwrap();
     let section = section

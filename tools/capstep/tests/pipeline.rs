@@ -132,16 +132,10 @@ fn lockstep_waits_for_a_slow_logger_and_loses_nothing() {
     // The logger sleeps 1.5 s after each drain: at ~400 cycles/s the
     // simulator would overrun the 512 samples a subscriber buffers unless it
     // waits for the logger's acknowledgement.
-    let text = std::fs::read_to_string(repo().join("launch.toml"))
-        .unwrap()
-        .replace(
-            "[process.logger]",
-            "[process.logger]\nargs = [\"--test-delay-ms\", \"1500\"]",
-        )
-        .replace(
-            "scenario = \"scenarios/",
-            &format!("scenario = \"{}/scenarios/", repo().display()),
-        );
+    let text = common::shipped_launch_text().replace(
+        "[process.logger]",
+        "[process.logger]\nargs = [\"--test-delay-ms\", \"1500\"]",
+    );
     let log = std::env::temp_dir().join(format!("capstep-slow-logger-{}.mcap", std::process::id()));
     let log_arg = log.to_str().unwrap().to_owned();
     let (code, r) = launch_with(

@@ -53,6 +53,19 @@ pub fn display_every(control_hz: f64) -> u64 {
     ((control_hz / hz).round() as u64).max(1)
 }
 
+/// The repository's launch file as text, its relative `scenario` made
+/// absolute, so that a variant written elsewhere still finds it (relative
+/// paths resolve against the launch file's own directory).
+pub fn shipped_launch_text() -> String {
+    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../..");
+    std::fs::read_to_string(format!("{root}/launch.toml"))
+        .unwrap()
+        .replace(
+            "scenario = \"scenarios/",
+            &format!("scenario = \"{root}/scenarios/"),
+        )
+}
+
 /// Cycles in `seconds` at the repository launch file's control rate.
 pub fn cycles_in(seconds: f64) -> u64 {
     (seconds * control_hz()).round() as u64
