@@ -8,6 +8,8 @@
 //! `LIP_PUSH_PARAMS='{"t_max": 0.6}'` overrides parameters (JSON, config
 //! names); `LIP_PUSH_LAWS=capstep` restricts the laws.
 
+mod common;
+
 use capstep_balance::push::{directions, largest_absorbed, phases, Trial};
 use capstep_balance::{Law, Params};
 
@@ -33,16 +35,7 @@ fn main() {
         args.get(1).copied().unwrap_or(0.0),
         args.get(2).copied().unwrap_or(0.0),
     ];
-    let base: Params = match std::env::var("LIP_PUSH_PARAMS") {
-        Ok(json) => match serde_json::from_str(&json) {
-            Ok(p) => p,
-            Err(e) => {
-                eprintln!("LIP_PUSH_PARAMS: {e}");
-                std::process::exit(2);
-            }
-        },
-        Err(_) => Params::default(),
-    };
+    let base: Params = common::params_from_env();
     let laws = std::env::var("LIP_PUSH_LAWS").unwrap_or_else(|_| "paper,capstep".into());
     for law in [Law::Paper, Law::Capstep] {
         if !laws.contains(&format!("{law:?}").to_lowercase()) {

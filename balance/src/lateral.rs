@@ -76,7 +76,8 @@ pub fn paper(p: &Params, m: &Mirrored) -> LateralPlan {
 ///    `q = y − ẏ / C` (position at t_max ≥ s, from (2));
 /// 3. when no z in the foot satisfies 2 (a strong push towards the support
 ///    foot), puts the ZMP on the outer edge, the pivot that turns the CoM back
-///    soonest;
+///    soonest (if the capture point lies beyond it, nothing does: the
+///    controller then puts the next foot as close as `step_y` allows);
 /// 4. when the CoM is already beyond s moving away, puts it on the inner edge
 ///    to slow the CoM until the (immediate) step.
 ///

@@ -117,7 +117,16 @@ pub fn run(p: &Params, trial: &Trial) -> Outcome {
 /// Largest Δv (m/s) absorbed in direction `dir` at `phase`, by bisection to
 /// `resolution` on [0, cap].
 pub fn largest_absorbed(p: &Params, base: Trial, cap: f64, resolution: f64) -> f64 {
-    let ok = |dv: f64| run(p, &Trial { dv, ..base }).absorbed();
+    largest(
+        |dv| run(p, &Trial { dv, ..base }).absorbed(),
+        cap,
+        resolution,
+    )
+}
+
+/// Largest x on [0, `cap`] with `ok(x)`, by bisection to `resolution`
+/// (`ok` taken as monotone: true below some x, false above).
+pub fn largest(ok: impl Fn(f64) -> bool, cap: f64, resolution: f64) -> f64 {
     if ok(cap) {
         return cap;
     }
