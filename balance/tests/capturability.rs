@@ -1,5 +1,5 @@
-//! The pendulum world under capstep's law never absorbs a lateral push that
-//! the capturability bound calls uncapturable (the bound holds for any law).
+//! The capturability bound against the pendulum world: no law absorbs a
+//! lateral push the bound calls uncapturable, and capstep's comes near it.
 
 use capstep_balance::capturability::{lateral_limit, Side, MAX_STEPS};
 use capstep_balance::nominal::nominal;
@@ -8,7 +8,8 @@ use capstep_balance::Params;
 use std::f64::consts::FRAC_PI_2;
 
 #[test]
-fn no_law_absorbs_a_lateral_push_beyond_the_capturability_bound() {
+fn neither_law_absorbs_a_lateral_push_beyond_the_bound_and_capsteps_comes_near_it() {
+    use capstep_balance::Law;
     let p = Params::default();
     let t_step = nominal(&p, 1.0, [0.0; 3]).t_step;
     assert!((0.25..0.35).contains(&t_step));
@@ -21,22 +22,24 @@ fn no_law_absorbs_a_lateral_push_beyond_the_capturability_bound() {
                 dir,
                 dv: 0.0,
             };
-            let absorbed = largest_absorbed(&p, trial, 1.5, 0.005);
             // The world pushes at its first tick at or after phase × T; the
             // bound is taken at that time since the exchange.
             let t = pushed_world(&p, &trial).unwrap().0.elapsed;
             assert!((t - phase * t_step).abs() < 0.011, "pushed at {t}");
             let bound = lateral_limit(&p, t, side, MAX_STEPS, 1.5, 1e-4);
-            assert!(
-                absorbed <= bound + 0.01,
-                "{side:?} at phase {phase}: absorbed {absorbed} beyond the bound {bound}"
-            );
-            // capstep's law comes within 10 % of what any law could capture
-            // (72–86 % before it placed the foot of a falling CoM closest).
-            assert!(
-                absorbed >= 0.9 * bound,
-                "{side:?} at phase {phase}: absorbed {absorbed} of the bound {bound}"
-            );
+            for law in [Law::Capstep, Law::Paper] {
+                let absorbed = largest_absorbed(&Params { law, ..p }, trial, 1.5, 0.005);
+                assert!(
+                    absorbed <= bound + 0.01,
+                    "{law:?}, {side:?} at {phase}: absorbed {absorbed} beyond the bound {bound}"
+                );
+                // capstep's law comes within 10 % of what any law could
+                // capture (72–86 % before it placed a falling CoM's foot closest).
+                assert!(
+                    law == Law::Paper || absorbed >= 0.9 * bound,
+                    "{side:?} at {phase}: absorbed {absorbed} of the bound {bound}"
+                );
+            }
         }
     }
 }
