@@ -42,22 +42,23 @@ fn main() {
         };
         // The world pushes at its first tick at or after phase × T: each
         // bound is taken at that time since the exchange.
-        let at = |phase| pushed_world(&p, &trial(phase)).map_or(phase * t_step, |(w, _)| w.elapsed);
+        let at =
+            PHASES.map(|ph| pushed_world(&p, &trial(ph)).map_or(ph * t_step, |(w, _)| w.elapsed));
         let rows = [
             "any law, 1 step",
             "any law, any steps",
             "capstep's law (pendulum world)",
         ];
-        let value = |row: usize, ph: f64| match row {
-            0 => lateral_limit(&p, at(ph), side, 1, 2.0, 1e-3),
-            1 => lateral_limit(&p, at(ph), side, MAX_STEPS, 2.0, 1e-3),
-            _ => largest_absorbed(&p, trial(ph), 1.5, 0.005),
+        let value = |row: usize, i: usize| match row {
+            0 => lateral_limit(&p, at[i], side, 1, 2.0, 1e-3),
+            1 => lateral_limit(&p, at[i], side, MAX_STEPS, 2.0, 1e-3),
+            _ => largest_absorbed(&p, trial(PHASES[i]), 1.5, 0.005),
         };
         for (row, name) in rows.iter().enumerate() {
             print!("| {side:?} | {name} |");
             let mut min = f64::INFINITY;
-            for ph in PHASES {
-                let v = value(row, ph);
+            for i in 0..PHASES.len() {
+                let v = value(row, i);
                 min = min.min(v);
                 print!(" {v:.2} |");
             }

@@ -263,17 +263,16 @@ fn cycle_core(
     // Lateral step (20), (21) from c' = c − z_y, bounded to the separation.
     let (yt, yt_dot) = lip::propagate(p.c, cy - zy, cyd, t_used);
     let cy_t = zy + yt;
-    let fy = l * (yt_dot * yt_dot / (p.c * p.c) + p.alpha * p.alpha).sqrt();
     // capstep: a CoM that falls over the support foot (its capture point
     // beyond the outer edge, where no pivot turns it back) runs away from the
     // next foot too, which must land on the other side; that foot goes down
     // as close as the separation allows, its pivot nearest the capture point
-    // (`capturability`), and the step after it catches the CoM.
+    // (`capturability`), and the step after it catches the CoM. Else (21).
     let falls_over = p.law == Law::Capstep && lip::capture_point(p.c, m.y, m.yd) < p.zmp_y[0];
     let fy = if falls_over {
         l * p.step_y[0] - cy_t
     } else {
-        fy
+        l * (yt_dot * yt_dot / (p.c * p.c) + p.alpha * p.alpha).sqrt()
     };
     let fy = l * clamp(l * fy, p.step_y[0] - l * cy_t, p.step_y[1] - l * cy_t);
 

@@ -73,17 +73,10 @@ fn three_swaps_while_walking_with_pushes_and_three_refused() {
     // 20 s lockstep run, which runs as fast as the machine allows: the
     // logger, sleeping 1 s after each drain, holds the simulator to about
     // 256 cycles (LOG_LAG) a second, whatever else loads the machine.
-    let repo = concat!(env!("CARGO_MANIFEST_DIR"), "/../..");
-    let launch_text = std::fs::read_to_string(format!("{repo}/launch.toml"))
-        .unwrap()
-        .replace(
-            "[process.logger]",
-            "[process.logger]\nargs = [\"--test-delay-ms\", \"1000\"]",
-        )
-        .replace(
-            "scenario = \"scenarios/",
-            &format!("scenario = \"{repo}/scenarios/"),
-        );
+    let launch_text = common::shipped_launch_text().replace(
+        "[process.logger]",
+        "[process.logger]\nargs = [\"--test-delay-ms\", \"1000\"]",
+    );
     let launch_file = d.join("launch.toml");
     std::fs::write(&launch_file, launch_text).unwrap();
     let launcher = common::spawn_lockstep_launch(Some(&launch_file), &inst, scenario, &log, &rep);

@@ -172,6 +172,14 @@ impl Supervisor {
         self.restart_history.get(name).map_or(0, History::total)
     }
 
+    /// Records a restart of `name` now (a standby's takeover counts).
+    fn count_restart(&mut self, name: &str) {
+        self.restart_history
+            .entry(name.to_owned())
+            .or_default()
+            .push(Instant::now());
+    }
+
     fn now(&self) -> (Option<f64>, Option<u64>) {
         let h = self.monitor.as_ref().and_then(|m| m.now);
         (h.map(|h| h.t), h.map(|h| h.k))
@@ -503,10 +511,7 @@ impl Supervisor {
                 Ok(r) => {
                     p.record.new_pid = r.child.id();
                     p.record.downtime_s = p.seen.elapsed().as_secs_f64();
-                    self.restart_history
-                        .entry(p.name.clone())
-                        .or_default()
-                        .push(Instant::now());
+                    self.count_restart(&p.name);
                     self.console.note(&format!(
                         "restarted {} (pid {}, was {})",
                         p.name, p.record.new_pid, p.record.old_pid
@@ -549,10 +554,7 @@ impl Supervisor {
                 self.console.note(&format!("motion (pid {new_pid}): {w}"));
             }
         }
-        self.restart_history
-            .entry("motion".into())
-            .or_default()
-            .push(Instant::now());
+        self.count_restart("motion");
         let at_text = at.map_or_else(String::new, |t| format!(" at sim time {t:.3} s"));
         self.console.note(&format!(
             "motion (pid {old_pid}) died{at_text}: {cause}; its standby (pid {new_pid}) took over"
