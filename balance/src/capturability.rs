@@ -17,6 +17,8 @@
 //! moves towards b₀), and every step as short as allowed while b runs away.
 //! The push is captured when b comes within reach of a placed foot's pivots.
 
+use capstep_model::lip;
+
 use crate::params::Params;
 
 /// The direction of a lateral push, relative to the support foot.
@@ -52,7 +54,7 @@ pub fn capturable(p: &Params, t: f64, side: Side, dv: f64, n: usize) -> bool {
         Side::Inward => -1.0,
         Side::Outward => 1.0,
     };
-    let mut b = sign * (u + (ud + sign * dv) / p.c);
+    let mut b = sign * lip::capture_point(p.c, u, ud + sign * dv);
     // A foot's pivot furthest towards +w: its inner edge (zmp_y[1] from its
     // centre) when its swing foot lies towards +w, else its outer edge.
     let far_edge = |w_foot: f64, swing_ahead: bool| {
