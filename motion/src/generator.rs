@@ -236,6 +236,17 @@ impl MotionCore {
             self.t_since = dt - t1;
             self.t_rem = (self.t_rem - self.t_since).max(0.0);
         } else {
+            // Blend in the measured state, eq. (25). ĉ is of this cycle's
+            // instant; the paper blends it into the pendulum Δt later, which
+            // pulls the commanded CoM back by ξ ċ Δt every cycle: a robot
+            // that follows it executes the pendulum with ≈ (1 − ξ) C instead
+            // of C. `blend_at_measurement` blends ĉ into the state of its own
+            // instant and then advances both.
+            let xi = blend_per_cycle(self.params.xi, dt);
+            let at_measurement = self.params.blend_at_measurement;
+            if let (true, Some(m)) = (at_measurement, measured) {
+                blend(&mut self.c, &m, xi);
+            }
             self.advance_pendulum(dt);
             self.swing.step(
                 self.goal,
@@ -248,12 +259,8 @@ impl MotionCore {
             );
             self.t_since += dt;
             self.t_rem = (self.t_rem - dt).max(0.0);
-            // Blend in the measured state, eq. (25).
-            if let Some(m) = measured {
-                let xi = blend_per_cycle(self.params.xi, dt);
-                for (c, m) in self.c.iter_mut().zip(m) {
-                    *c = (1.0 - xi) * *c + xi * m;
-                }
+            if let (false, Some(m)) = (at_measurement, measured) {
+                blend(&mut self.c, &m, xi);
             }
         }
         let (q, ik_clamped) = self.legs.joint_targets(
@@ -451,6 +458,13 @@ fn plan_is_finite(p: &StepPlan) -> bool {
     p.z.iter().chain(p.f.iter()).all(|v| v.is_finite())
         && p.t_step.is_finite()
         && p.f_theta.is_finite()
+}
+
+/// Eq. (25): `c ← (1 − ξ) c + ξ ĉ`, componentwise.
+fn blend(c: &mut [f64; 4], measured: &[f64; 4], xi: f64) {
+    for (c, m) in c.iter_mut().zip(measured) {
+        *c = (1.0 - xi) * *c + xi * m;
+    }
 }
 
 /// The period ξ of eq. (25) is given for, s: one cycle at 100 Hz.

@@ -13,6 +13,12 @@ pub struct MotionParams {
     /// see `generator::blend_per_cycle`): 0 = open loop (the paper's inner
     /// loop), 1 = follow the measurement.
     pub xi: f64,
+    /// Blend the measured state in at its own instant, then advance the
+    /// pendulum (true), rather than into the pendulum one cycle later as
+    /// the paper's (25) reads (false). The paper's form makes the robot
+    /// execute the pendulum with about (1 − ξ per cycle) C; this one with C
+    /// (BENCHMARKS.md, "The blend's instant").
+    pub blend_at_measurement: bool,
     /// Run the paper's inner loop: the motion feeds its own pendulum state to
     /// the balance law (run in-process) and ignores the estimator and the
     /// balance process.
@@ -48,6 +54,7 @@ impl Default for MotionParams {
         Self {
             com_height: 0.585,
             xi: 0.1,
+            blend_at_measurement: false,
             open_loop: false,
             step_height: 0.035,
             touchdown_speed: 0.2,
