@@ -51,6 +51,7 @@ import json, sys
 out, n, step, robot = sys.argv[1], int(sys.argv[2]), float(sys.argv[3]), sys.argv[4]
 lat, sag, falls = [], [], 0
 alat = []  # the paper's criterion for lateral pushes: the CoM's oscillation amplitude
+side = {True: [], False: []}  # alat by the push's side: away from the stance foot, towards it
 for i in range(n):
     try:
         r = json.load(open(f"{out}/report-{i}.json"))
@@ -60,6 +61,13 @@ for i in range(n):
     lat += g[:3]; sag += g[3:6]; falls += bool(r["fell"])
     a = [p.get("amplitude_steps_to_recover") for p in r["pushes"]]
     alat += a[:3]
+    # Which side each lateral push comes from: away from the stance foot
+    # (towards the swing side, the capture step goes out) or towards it.
+    for p, g_a in zip(r["pushes"][:3], a[:3]):
+        nxt = next((f for f in r["footsteps"] if f["t"] > p["at"]), None)
+        if nxt is not None:
+            away = (p["impulse"][1] < 0) == (nxt["foot"] == 1)
+            side[away].append(g_a)
     spot = r["gait"][0] if r["gait"] else None
     extra = ""
     if spot:
@@ -72,5 +80,7 @@ print(f"{robot}, {n} shifts: lateral in 1 step {ok(lat, 1)} of {len(lat)}, in <=
       f" sagittal in <= 4 {ok(sag, 4)} of {len(sag)}, in <= 6 {ok(sag, 6)}; falls {falls}")
 print(f"{robot}, lateral by the paper's criterion (the CoM's apex back within 10 %): in 1 step"
       f" {ok(alat, 1)} of {len(alat)}, in <= 2 {ok(alat, 2)}")
+print(f"{robot}, by the paper's criterion in 1 step: pushes away from the stance foot"
+      f" {ok(side[True], 1)} of {len(side[True])}, towards it {ok(side[False], 1)} of {len(side[False])}")
 print(f"reports: {out}")
 PY

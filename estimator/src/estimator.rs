@@ -30,11 +30,14 @@ use crate::{LipFilter, Params, SupportTracker, VelocityFit};
 ///   (the feet are assumed still on the ground then).
 ///   With `lip_accel_std` > 0 the same positions go through the pendulum's
 ///   Kalman filter ([`LipFilter`]) instead: no lag on a pendulum swing, a
-///   third of the fit's noise (the fit still decides when ċ is valid).
+///   third of the fit's noise (the fit still decides when ċ is valid). Its
+///   lateral pivot is the soles' measured centre of pressure (`foot_cop`),
+///   its sagittal one the sole centre ([`lateral_pivot`]).
 /// - Non-finite joint angles or attitude, or a time that does not advance:
 ///   the last valid state is held with `valid = false` and counted
 ///   ([`Estimator::rejected_inputs`]). Non-finite sole forces count as
-///   unloaded; joint rates, gyro and accelerometer are not used.
+///   unloaded, a non-finite centre of pressure as none; joint rates, gyro
+///   and accelerometer are not used.
 #[derive(Debug, Clone)]
 pub struct Estimator {
     robot: Robot,
@@ -151,7 +154,10 @@ impl Estimator {
         self.fit.push(t, rel);
         let fit = match &mut self.lip {
             // Valid once the line fit would be, for the same start-up.
-            Some(lip) => Some(lip.update(t, rel)).filter(|_| self.fit.ready()),
+            Some(lip) => {
+                let pivot = lateral_pivot(&fk, s, upd.support, &frame.rotation);
+                Some(lip.update_about(t, rel, pivot)).filter(|_| self.fit.ready())
+            }
             None => self.fit.velocity(),
         };
         let v_w = match (self.params.accel_time, fit, self.filtered, dt) {
@@ -201,4 +207,42 @@ impl Estimator {
         st.support_exchange = false;
         st
     }
+}
+
+/// The pendulum's pivot for [`LipFilter::update_about`], relative to the
+/// `support` sole in W's axes (m): laterally the measured centre of pressure
+/// of the loaded soles (`foot_force`-weighted) less the whole-body CoM's
+/// offset from the CoM reference point (eq. (1) holds for the whole body,
+/// whose CoP it is); sagittally the sole centre. On the spot the sagittal
+/// CoP follows the swing leg's angular momentum, not the trunk's
+/// acceleration (BENCHMARKS.md, "The measured CoP as the pivot"). Zero when
+/// no sole carries or a reading is not finite.
+fn lateral_pivot(fk: &Fk, s: &Sensors, support: Side, rot: &UnitQuaternion<f64>) -> Vector2<f64> {
+    let mut sum = Vector3::zeros();
+    let mut total = 0.0;
+    for side in Side::BOTH {
+        let f = s.foot_force[side.index()];
+        let [x, y] = [
+            s.foot_cop[2 * side.index()],
+            s.foot_cop[2 * side.index() + 1],
+        ];
+        if !(f.is_finite() && x.is_finite() && y.is_finite()) {
+            return Vector2::zeros();
+        }
+        if f > 0.0 {
+            sum += f * fk
+                .sole(side)
+                .transform_point(&Point3::new(x, y, 0.0))
+                .coords;
+            total += f;
+        }
+    }
+    if total <= 0.0 {
+        return Vector2::zeros();
+    }
+    let cop = sum / total;
+    let offset = fk.com - fk.com_reference();
+    let p = cop - fk.sole(support).translation.vector - offset;
+    let lateral = rot.inverse() * Vector3::new(p.x, p.y, 0.0);
+    (rot * Vector3::new(0.0, lateral.y, 0.0)).xy()
 }

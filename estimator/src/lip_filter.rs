@@ -8,9 +8,10 @@ use nalgebra::{Matrix2, Point2, Vector2};
 /// `c' = c cosh(CΔt) + ċ sinh(CΔt)/C`, `ċ' = c C sinh(CΔt) + ċ cosh(CΔt)`
 /// (eq. 2 with the pivot at 0).
 ///
-/// What the model leaves out (the ZMP offset z, which adds `−C² z`, pushes,
-/// the multibody robot's difference from the pendulum) enters as white
-/// acceleration noise of `accel_std`; the measured
+/// [`LipFilter::update_about`] moves the pivot to a measured CoP. What the
+/// model leaves out (the ZMP offset z about the sole centre, which adds
+/// `−C² z`, pushes, the multibody robot's difference from the pendulum)
+/// enters as white acceleration noise of `accel_std`; the measured
 /// position (forward kinematics) has noise `position_std`. The gain follows
 /// from their ratio: a larger `accel_std` trusts the kinematics more (less
 /// lag, more noise). The pendulum is isotropic, so the filter runs in any
@@ -61,6 +62,13 @@ impl LipFilter {
     /// Adds the measured position `p` (m) at time `t` (s, later than the
     /// last one); returns the filtered velocity, m/s.
     pub fn update(&mut self, t: f64, p: Point2<f64>) -> Vector2<f64> {
+        self.update_about(t, p, Vector2::zeros())
+    }
+
+    /// [`LipFilter::update`] with the pendulum about `pivot` over the last
+    /// cycle (m, relative to the sole, in the filter's axes): eq. (2) with
+    /// z = pivot.
+    pub fn update_about(&mut self, t: f64, p: Point2<f64>, pivot: Vector2<f64>) -> Vector2<f64> {
         let Some(x) = self.x else {
             self.x = Some(Matrix2::new(p.x, p.y, 0.0, 0.0));
             self.p = Matrix2::new(self.position_var, 0.0, 0.0, INITIAL_VELOCITY_VAR);
@@ -79,10 +87,15 @@ impl LipFilter {
                 dt.powi(3) / 2.0,
                 dt * dt,
             );
-        let xp = a * x;
+        // About the pivot: (c − p)' = A (c − p), so c' = A c + (1 − ch) p, ċ' = … − C sh p.
+        let mut xp = a * x;
+        for (axis, pv) in [pivot.x, pivot.y].into_iter().enumerate() {
+            xp[(0, axis)] += (1.0 - ch) * pv;
+            xp[(1, axis)] -= self.c * sh * pv;
+        }
         let pp = a * self.p * a.transpose() + q;
-        let k = pp.column(0) / (pp[(0, 0)] + self.position_var);
         let innovation = Vector2::new(p.x - xp[(0, 0)], p.y - xp[(0, 1)]);
+        let k = pp.column(0) / (pp[(0, 0)] + self.position_var);
         let x = xp + k * innovation.transpose();
         self.p = pp - k * pp.row(0);
         self.x = Some(x);
@@ -127,6 +140,31 @@ mod tests {
         assert!(err_f < 2e-3, "filter error {err_f} m/s");
         // the fit's lag of two cycles on an acceleration of C² c ≈ 1.6 m/s²
         assert!(err_fit > 1e-2, "fit error {err_fit} m/s");
+    }
+
+    #[test]
+    fn a_pendulum_about_a_shifted_pivot_is_tracked_when_the_pivot_is_given() {
+        // The lateral swing of the test above about a ZMP 30 mm off the sole
+        // centre, eq. (2) with z: given the pivot the model is exact again;
+        // about the sole centre the filter's velocity is biased.
+        let z = 0.03;
+        let mut about = LipFilter::new(C, 1.0, 3e-4);
+        let mut centre = LipFilter::new(C, 1.0, 3e-4);
+        let (mut err_about, mut err_centre) = (0.0f64, 0.0f64);
+        for k in 0..120 {
+            let t = k as f64 * DT;
+            let (y, yd) = lip(0.09 - z, -0.21, t);
+            let p = Point2::new(0.0, y + z);
+            let v = about.update_about(t, p, Vector2::new(0.0, z));
+            let w = centre.update(t, p);
+            if k >= 60 {
+                err_about = err_about.max((v.y - yd).abs());
+                err_centre = err_centre.max((w.y - yd).abs());
+            }
+        }
+        assert!(err_about < 2e-3, "about the pivot: {err_about} m/s");
+        // C² z = 0.53 m/s² left out: the fit pays it in bias.
+        assert!(err_centre > 5e-3, "about the centre: {err_centre} m/s");
     }
 
     #[test]

@@ -41,8 +41,9 @@ pub struct Params {
     pub accel_time: f64,
     /// ċ from a Kalman filter of the pendulum about the support sole
     /// ([`crate::LipFilter`]) instead of the line fit: the standard deviation
-    /// of the CoM acceleration the pendulum leaves out (ZMP offset, pushes),
-    /// m/s². Larger: less lag, more noise. 0: the line fit. Default 0.
+    /// of the CoM acceleration the pendulum about the measured lateral CoP
+    /// leaves out (pushes, the sagittal ZMP offset), m/s². Larger: less lag,
+    /// more noise. 0: the line fit. Default 0.
     pub lip_accel_std: f64,
     /// The filter's position noise: standard deviation of the kinematic CoM
     /// position, m (0.0003 for joint-angle noise of 0.0005 rad). Default

@@ -545,3 +545,58 @@ fn the_two_filters_of_the_velocity_exclude_each_other() {
         assert!(e.contains("lip_"), "{e}");
     }
 }
+
+#[test]
+fn the_pendulum_filter_takes_the_measured_lateral_cop_as_its_pivot() {
+    // The trunk swings laterally on the LIP (1) about a CoP 25 mm inside the
+    // left sole, the whole body's CoM offset by the model's d from the trunk
+    // point: the sole's load cell reports CoP = pivot + d. The filter given
+    // it tracks ċ_y; given a CoP at the sole centre (the old model) it is
+    // biased by the C² z it leaves out.
+    let r = Robot::builtin();
+    let params = Params {
+        lip_accel_std: 1.0,
+        ..Params::default()
+    };
+    let h = r.standing_com_over_left_sole().z;
+    let c = (9.81 / h).sqrt();
+    let z = -0.025; // inside the left sole: towards the right foot
+    let run = |measured: bool| -> f64 {
+        let mut est = Estimator::new(r.clone(), params).expect("params");
+        let mut sc = standing(&r);
+        sc.force = [132.0, 0.0];
+        sc.right = sole(0.0, -HIP_Y, 0.03, 0.0);
+        let p0 = sc.trunk.translation.vector;
+        let (y0, v0) = (p0.y - HIP_Y - z, 0.1);
+        let mut worst = 0.0f64;
+        for k in 0..60u64 {
+            let t = k as f64 * DT;
+            let (ch, sh) = ((c * t).cosh(), (c * t).sinh());
+            let (y, yd) = (y0 * ch + v0 / c * sh, y0 * c * sh + v0 * ch);
+            let p = Vector3::new(p0.x, HIP_Y + z + y, p0.z);
+            sc.trunk = trunk_at(p, UnitQuaternion::identity());
+            let mut s = sensors(&r, k, &sc);
+            let fk = r.fk_with_attitude(&s.q, &UnitQuaternion::identity());
+            let d = fk.com - fk.com_reference();
+            let sole_y = fk.sole(capstep_model::robot::Side::Left).translation.y;
+            let trunk_y = fk.com_reference().y;
+            assert!((trunk_y - sole_y - (y + z)).abs() < 1e-9);
+            if measured {
+                s.foot_cop = [d.x, z + d.y, 0.0, 0.0];
+            } else {
+                s.foot_cop = [0.0; 4];
+            }
+            let st = est.step(&s);
+            if k >= 30 {
+                worst = worst.max((st.c[3] - yd).abs());
+            }
+        }
+        worst
+    };
+    let (with, without) = (run(true), run(false));
+    assert!(with < 3e-3, "with the CoP: {with} m/s");
+    assert!(
+        without > 3.0 * with && without > 5e-3,
+        "without: {without} m/s"
+    );
+}

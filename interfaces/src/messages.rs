@@ -140,6 +140,11 @@ pub struct Sensors {
     pub accel: [f64; 3],
     /// Normal contact force under each sole (left, right), N.
     pub foot_force: [f64; 2],
+    /// Centre of pressure under each sole, in that sole's frame (x forward,
+    /// y left of the sole centre): left x, y, then right x, y, m; 0 while
+    /// the sole carries nothing. The load cells of `foot_force`.
+    #[serde(default)]
+    pub foot_cop: [f64; 4],
 }
 
 /// Estimator output: the CoM state relative to the support foot.

@@ -23,6 +23,9 @@ pub struct SensorNoise {
     pub gyro_std: f64,
     /// Standard deviation of the accelerometer noise, m/s².
     pub accel_std: f64,
+    /// Standard deviation of each loaded sole's measured centre of
+    /// pressure, per axis, m.
+    pub cop_std: f64,
     /// Seed of the noise generator.
     pub seed: u64,
 }
@@ -35,6 +38,7 @@ impl Default for SensorNoise {
             q_quantum: 0.0,
             gyro_std: 0.0,
             accel_std: 0.0,
+            cop_std: 0.0,
             seed: 0,
         }
     }
@@ -48,6 +52,7 @@ impl SensorNoise {
             && self.q_quantum == 0.0
             && self.gyro_std == 0.0
             && self.accel_std == 0.0
+            && self.cop_std == 0.0
     }
 }
 
@@ -216,6 +221,7 @@ impl SimConfig {
             (n.q_quantum, "noise.q_quantum"),
             (n.gyro_std, "noise.gyro_std"),
             (n.accel_std, "noise.accel_std"),
+            (n.cop_std, "noise.cop_std"),
         ] {
             check(nonneg(v), what, v)?;
         }

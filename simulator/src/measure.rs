@@ -85,6 +85,29 @@ pub fn foot_contacts(w: &World) -> ([[f64; 3]; 2], [bool; 2]) {
     (imp, touch)
 }
 
+/// The ground's normal impulses on each sole in the last physics step: their
+/// moment Σ pᵢ Jᵢ (p in W, m·N·s) and their sum Σ Jᵢ (N·s), left then right.
+pub fn sole_pressure(w: &World) -> [([f64; 3], f64); 2] {
+    let mut out = [([0.0; 3], 0.0); 2];
+    for (i, f) in w.feet.iter().enumerate() {
+        let Some(pair) = w.physics.narrow_phase.contact_pair(f.collider, w.ground) else {
+            continue;
+        };
+        let first = pair.collider1 == f.collider;
+        let pose = *w.physics.colliders[f.collider].position();
+        let (mut moment, mut total): (Vector, Real) = (Vector::ZERO, 0.0);
+        for m in pair.solver_manifolds() {
+            for c in m.points.iter() {
+                let local = if first { c.local_p1 } else { c.local_p2 };
+                moment += pose.transform_point(local) * c.data.impulse;
+                total += c.data.impulse;
+            }
+        }
+        out[i] = (v3(moment), total as f64);
+    }
+    out
+}
+
 /// Centre of pressure of the ground's normal impulses on the robot in the
 /// last physics step (W, m) and the total normal impulse (N·s); the point is
 /// zero when the impulse is.

@@ -82,6 +82,9 @@ pub struct Sim {
     prev_trunk_vel: [f64; 3],
     pushes: Vec<PushMeasurement>,
     standing: Legs,
+    /// Each sole's normal-impulse moment and sum over this control period's
+    /// physics steps ([`measure::sole_pressure`]): its centre of pressure.
+    pressure: [([f64; 3], f64); 2],
 }
 
 impl Sim {
@@ -108,6 +111,7 @@ impl Sim {
             prev_trunk_vel: [0.0; 3],
             pushes: Vec::new(),
             standing,
+            pressure: [([0.0; 3], 0.0); 2],
         };
         sim.apply_motors();
         Ok(sim)
@@ -205,6 +209,12 @@ impl Sim {
         let qd_meas = qd.map(|x| rng.perturb(x, n.qd_std));
         let gyro = gyro_b.map(|x| rng.perturb(x, n.gyro_std));
         let accel = accel_b.map(|x| rng.perturb(x, n.accel_std));
+        let mut foot_cop = self.sole_cops();
+        for v in &mut foot_cop {
+            if *v != 0.0 {
+                *v = self.rng.perturb(*v, n.cop_std);
+            }
+        }
 
         let sensors = Sensors {
             header,
@@ -214,6 +224,7 @@ impl Sim {
             gyro,
             accel,
             foot_force,
+            foot_cop,
         };
         let truth = GroundTruth {
             header,
@@ -231,6 +242,25 @@ impl Sim {
             torque: Legs::from_array(torque),
         };
         Observation { sensors, truth }
+    }
+
+    /// Each sole's centre of pressure over the last control period in its
+    /// own frame, x and y (m): left then right, zeros for a sole that
+    /// carried nothing.
+    fn sole_cops(&self) -> [f64; 4] {
+        let mut out = [0.0; 4];
+        for (i, f) in self.world.feet.iter().enumerate() {
+            let (m, j) = self.pressure[i];
+            if j <= 0.0 {
+                continue;
+            }
+            let sole = *self.world.physics.bodies[f.body].position() * f.sole;
+            let p = Vector::new((m[0] / j) as Real, (m[1] / j) as Real, (m[2] / j) as Real);
+            let local = sole.inverse_transform_point(p);
+            out[2 * i] = local.x as f64;
+            out[2 * i + 1] = local.y as f64;
+        }
+        out
     }
 
     /// Commanded torque τ = clamp(kp (q* − q) + kd (q̇* − q̇) + τ_ff, ±effort)
@@ -263,10 +293,18 @@ impl Sim {
         };
         self.apply_motors();
         let push = input.push.filter(|j| j.iter().all(|x| x.is_finite()));
+        self.pressure = [([0.0; 3], 0.0); 2];
         for s in 0..self.steps_per_cycle {
             match push {
                 Some(j) if s == 0 => self.push_step(j),
                 _ => self.physics_step(),
+            }
+            let step = measure::sole_pressure(&self.world);
+            for (acc, (m, j)) in self.pressure.iter_mut().zip(step) {
+                acc.1 += j;
+                for (sum, v) in acc.0.iter_mut().zip(m) {
+                    *sum += v;
+                }
             }
         }
         self.k += 1;

@@ -346,13 +346,13 @@ fn sensor_noise_has_the_configured_spread_and_quantization() {
     let mut cfg = SimConfig::default();
     cfg.noise.q_std = 0.01;
     cfg.noise.gyro_std = 0.05;
+    cfg.noise.cop_std = 0.003;
     cfg.noise.seed = 3;
     let noisy = {
         let mut sim = new_sim(cfg.clone());
         run(&mut sim, 2.0, &[])
     };
-    let mut dq = Vec::new();
-    let mut dg = Vec::new();
+    let (mut dq, mut dg, mut dc) = (Vec::new(), Vec::new(), Vec::new());
     for (c, n) in clean.iter().zip(&noisy) {
         assert_eq!(c.truth, n.truth, "noise must not touch the physics");
         dq.extend(
@@ -363,13 +363,12 @@ fn sensor_noise_has_the_configured_spread_and_quantization() {
                 .zip(c.sensors.q.to_array())
                 .map(|(a, b)| a - b),
         );
-        dg.extend(
-            n.sensors
-                .gyro
-                .iter()
-                .zip(c.sensors.gyro)
-                .map(|(a, b)| a - b),
-        );
+        let diff = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(a, b)| a - b).collect::<Vec<_>>();
+        dg.extend(diff(&n.sensors.gyro, &c.sensors.gyro));
+        // Each loaded sole's centre of pressure (both carry from cycle 1 on).
+        if c.sensors.foot_force.iter().all(|&f| f > 0.0) {
+            dc.extend(diff(&n.sensors.foot_cop, &c.sensors.foot_cop));
+        }
     }
     let std = |v: &[f64]| (v.iter().map(|x| x * x).sum::<f64>() / v.len() as f64).sqrt();
     // 201 cycles × 12 joints = 2412 samples: the sample σ is within ~5 % of the true one.
@@ -382,6 +381,12 @@ fn sensor_noise_has_the_configured_spread_and_quantization() {
         (std(&dg) / 0.05 - 1.0).abs() < 0.15,
         "gyro noise σ = {}",
         std(&dg)
+    );
+    assert!(dc.len() >= 4 * 199, "{} CoP samples", dc.len());
+    assert!(
+        (std(&dc) / 0.003 - 1.0).abs() < 0.1,
+        "CoP noise σ = {}",
+        std(&dc)
     );
 
     cfg.noise = capstep_simulator::SensorNoise {
@@ -456,4 +461,36 @@ fn a_loaded_sole_neither_sinks_nor_slides_nor_turns() {
     assert!(d.slide < 1e-4, "slid {} m", d.slide);
     assert!(d.turn < 1e-3, "turned {} rad", d.turn);
     assert!(d.sink < 1e-4, "sank {} m", d.sink);
+}
+
+#[test]
+fn standing_still_the_soles_centre_of_pressure_is_under_the_whole_body_com() {
+    // Statics: with no acceleration the ground's resultant passes through
+    // the CoM, so the load-weighted CoP of the two soles (each measured in
+    // its own frame) lies under it, and the loads sum to m g. After 3 s the
+    // start's sway (0.01 m/s at 1 s) has died out.
+    let mut sim = new_sim(SimConfig::default());
+    let obs = run(&mut sim, 3.0, &[]);
+    let o = obs.last().expect("cycles");
+    let (s, g) = (&o.sensors, &o.truth);
+    let weight = sim.mass() * sim.config().gravity;
+    let load: f64 = s.foot_force.iter().sum();
+    assert!((load / weight - 1.0).abs() < 0.02, "{load} N of {weight} N");
+    let mut cop = [0.0; 2];
+    for side in 0..2 {
+        let [w, x, y, z] = g.foot_quat[side];
+        let rot = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, x, y, z));
+        let local = nalgebra::Vector3::new(s.foot_cop[2 * side], s.foot_cop[2 * side + 1], 0.0);
+        let p = rot * local;
+        let share = s.foot_force[side] / load;
+        for a in 0..2 {
+            cop[a] += share * (g.foot_pos[side][a] + p[a]);
+        }
+    }
+    let off = horizontal_distance([cop[0], cop[1], 0.0], g.com);
+    assert!(off < 0.002, "CoP {cop:?} vs CoM {:?}: {off} m", g.com);
+    // Each sole's own CoP is on that sole (the 0.20 × 0.10 m box).
+    for v in s.foot_cop.chunks(2) {
+        assert!(v[0].abs() < 0.1 && v[1].abs() < 0.05, "{v:?}");
+    }
 }

@@ -73,6 +73,7 @@ impl ProbeSamples {
                 gyro: [-0.0, 5e-324, -1e300],
                 accel: s.arr(),
                 foot_force: s.arr(),
+                foot_cop: s.arr(),
             },
             command: Command {
                 header: s.header(),

@@ -24,7 +24,7 @@ pub struct FaultFields {
     pub imu: bool,
     pub gyro: bool,
     pub accel: bool,
-    /// Sole normal forces.
+    /// The soles' load cells: normal forces and centres of pressure.
     pub foot_force: bool,
 }
 
@@ -109,6 +109,7 @@ impl SensorFault {
         }
         if f.foot_force {
             s.foot_force = [v; 2];
+            s.foot_cop = [v; 4];
         }
     }
 }

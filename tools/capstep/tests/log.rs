@@ -224,12 +224,14 @@ fn injected() -> Vec<(u64, String, String)> {
         arr("gyro", 3),
         arr("accel", 3),
         arr("foot_force", 2),
+        arr("foot_cop", 4),
     ]
     .concat();
     add(at(1.6, 2), every, "7ff0000000000000");
     add(
         at(1.9, 2),
-        [arr("accel", 3), arr("foot_force", 2)].concat(),
+        // The soles' load cells: forces and centres of pressure.
+        [arr("accel", 3), arr("foot_force", 2), arr("foot_cop", 4)].concat(),
         "fff0000000000000",
     );
     add(at(2.2, 1), legs("qd"), "8000000000000000");
