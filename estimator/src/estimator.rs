@@ -216,7 +216,8 @@ impl Estimator {
 /// whose CoP it is); sagittally the sole centre. On the spot the sagittal
 /// CoP follows the swing leg's angular momentum, not the trunk's
 /// acceleration (BENCHMARKS.md, "The measured CoP as the pivot"). Zero when
-/// no sole carries or a reading is not finite.
+/// no sole carries or a reading is not finite. (A log recorded before
+/// `foot_cop` reads zeros: the sole centres.)
 fn lateral_pivot(fk: &Fk, s: &Sensors, support: Side, rot: &UnitQuaternion<f64>) -> Vector2<f64> {
     let mut sum = Vector3::zeros();
     let mut total = 0.0;

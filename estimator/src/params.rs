@@ -39,8 +39,8 @@ pub struct Params {
     /// fit differentiates) is filtered without the fit's lag. 0: the fit
     /// alone. Default 0.
     pub accel_time: f64,
-    /// ċ from a Kalman filter of the pendulum about the support sole
-    /// ([`crate::LipFilter`]) instead of the line fit: the standard deviation
+    /// ċ from a Kalman filter of the pendulum (eq. (1), [`crate::LipFilter`])
+    /// instead of the line fit: the standard deviation
     /// of the CoM acceleration the pendulum about the measured lateral CoP
     /// leaves out (pushes, the sagittal ZMP offset), m/s². Larger: less lag,
     /// more noise. 0: the line fit. Default 0.
