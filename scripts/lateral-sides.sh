@@ -17,28 +17,20 @@ B=target/release/capstep
 out=$(mktemp -d)
 # The scenario key is overridden, but its path must still resolve.
 sed -e "s|^scenario = \"scenarios/|scenario = \"$PWD/scenarios/|" "$launch" > "$out/launch.toml"
+# The push to the right, 3 N·s, at phase $2 of the first step on support foot
+# $3 after $1 s.
+push() {
+  printf '[[push]]\nat = %s\nimpulse = [0.0, -3.0, 0.0]\nframe = "heading"\nphase = %s\nsupport = "%s"\n' "$@"
+}
 run() {
   local i=$1 phase
   phase=$(python3 -c "print(round($i / $n, 4))")
-  cat > "$out/sides-$i.toml" <<TOML
-description = "a lateral push away from and one towards the stance foot, at phase $phase"
-duration = 10.0
-[[velocity]]
-at = 0.0
-v = [0.0, 0.0, 0.0]
-[[push]]
-at = 3.0
-impulse = [0.0, -3.0, 0.0]
-frame = "heading"
-phase = $phase
-support = "left"
-[[push]]
-at = 6.0
-impulse = [0.0, -3.0, 0.0]
-frame = "heading"
-phase = $phase
-support = "right"
-TOML
+  {
+    printf 'description = "a lateral push away from and one towards the stance foot, at phase %s"\n' "$phase"
+    printf 'duration = 10.0\n[[velocity]]\nat = 0.0\nv = [0.0, 0.0, 0.0]\n'
+    push 3.0 "$phase" left   # away from the stance foot
+    push 6.0 "$phase" right  # towards it
+  } > "$out/sides-$i.toml"
   $B launch "$out/launch.toml" --lockstep --instance "sides-$$-$i" --scenario "$out/sides-$i.toml" \
     --report "$out/report-$i.json" > "$out/launch-$i.log" 2>&1 || true
 }

@@ -90,22 +90,28 @@ pub fn foot_contacts(w: &World) -> ([[f64; 3]; 2], [bool; 2]) {
 pub fn sole_pressure(w: &World) -> [([f64; 3], f64); 2] {
     let mut out = [([0.0; 3], 0.0); 2];
     for (i, f) in w.feet.iter().enumerate() {
-        let Some(pair) = w.physics.narrow_phase.contact_pair(f.collider, w.ground) else {
-            continue;
-        };
-        let first = pair.collider1 == f.collider;
-        let pose = *w.physics.colliders[f.collider].position();
-        let (mut moment, mut total): (Vector, Real) = (Vector::ZERO, 0.0);
-        for m in pair.solver_manifolds() {
-            for c in m.points.iter() {
-                let local = if first { c.local_p1 } else { c.local_p2 };
-                moment += pose.transform_point(local) * c.data.impulse;
-                total += c.data.impulse;
-            }
+        if let Some(pair) = w.physics.narrow_phase.contact_pair(f.collider, w.ground) {
+            let (moment, total) = pressure(w, pair, f.collider);
+            out[i] = (v3(moment), total as f64);
         }
-        out[i] = (v3(moment), total as f64);
     }
     out
+}
+
+/// The normal impulses of one contact pair on its robot collider `robot`:
+/// their moment Σ pᵢ Jᵢ (p in W) and their sum Σ Jᵢ.
+fn pressure(w: &World, pair: &ContactPair, robot: ColliderHandle) -> (Vector, Real) {
+    let first = pair.collider1 == robot;
+    let pose = *w.physics.colliders[robot].position();
+    let (mut moment, mut total): (Vector, Real) = (Vector::ZERO, 0.0);
+    for m in pair.solver_manifolds() {
+        for c in m.points.iter() {
+            let local = if first { c.local_p1 } else { c.local_p2 };
+            moment += pose.transform_point(local) * c.data.impulse;
+            total += c.data.impulse;
+        }
+    }
+    (moment, total)
 }
 
 /// Centre of pressure of the ground's normal impulses on the robot in the
@@ -115,20 +121,14 @@ pub fn center_of_pressure(w: &World) -> ([f64; 3], f64) {
     let mut moment = Vector::ZERO;
     let mut total: Real = 0.0;
     for pair in w.physics.narrow_phase.contact_pairs_with(w.ground) {
-        let (robot, first) = if pair.collider1 == w.ground {
-            (pair.collider2, false)
+        let robot = if pair.collider1 == w.ground {
+            pair.collider2
         } else {
-            (pair.collider1, true)
+            pair.collider1
         };
-        let pose = *w.physics.colliders[robot].position();
-        for m in pair.solver_manifolds() {
-            for c in m.points.iter() {
-                let local = if first { c.local_p1 } else { c.local_p2 };
-                let p = pose.transform_point(local);
-                moment += p * c.data.impulse;
-                total += c.data.impulse;
-            }
-        }
+        let (m, j) = pressure(w, pair, robot);
+        moment += m;
+        total += j;
     }
     if total > 0.0 {
         (v3(moment / total), total as f64)

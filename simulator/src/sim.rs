@@ -210,9 +210,11 @@ impl Sim {
         let gyro = gyro_b.map(|x| rng.perturb(x, n.gyro_std));
         let accel = accel_b.map(|x| rng.perturb(x, n.accel_std));
         let mut foot_cop = self.sole_cops();
-        for v in &mut foot_cop {
-            if *v != 0.0 {
-                *v = self.rng.perturb(*v, n.cop_std);
+        for (xy, (_, j)) in foot_cop.chunks_mut(2).zip(self.pressure) {
+            if j > 0.0 {
+                for v in xy {
+                    *v = self.rng.perturb(*v, n.cop_std);
+                }
             }
         }
 
