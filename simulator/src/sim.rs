@@ -204,16 +204,16 @@ impl Sim {
         let torque = self.torques(&q, &qd);
 
         let n = self.cfg.noise;
+        let mut foot_cop = self.sole_cops();
         let rng = &mut self.rng;
         let q_meas = q.map(|x| quantize(rng.perturb(x, n.q_std), n.q_quantum));
         let qd_meas = qd.map(|x| rng.perturb(x, n.qd_std));
         let gyro = gyro_b.map(|x| rng.perturb(x, n.gyro_std));
         let accel = accel_b.map(|x| rng.perturb(x, n.accel_std));
-        let mut foot_cop = self.sole_cops();
         for (xy, (_, j)) in foot_cop.chunks_mut(2).zip(self.pressure) {
             if j > 0.0 {
                 for v in xy {
-                    *v = self.rng.perturb(*v, n.cop_std);
+                    *v = rng.perturb(*v, n.cop_std);
                 }
             }
         }
