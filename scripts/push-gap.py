@@ -38,6 +38,11 @@ def roll(q):
     return math.degrees(math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y)))
 
 
+def trunk_y(g, k):
+    """The trunk point's y relative to sole k (0 left, 1 right), W, m."""
+    return g.trunk_pos[1] - g.foot_pos[3 * k + 1]
+
+
 def main():
     if len(sys.argv) not in (2, 4):
         sys.exit(__doc__)
@@ -65,8 +70,7 @@ def main():
         s, m, g = state[t], motion[t], truth[t]
         k = 1 if getattr(s, "lambda") == 1 else 0  # +1: right-foot support
         a, b = truth[times[i - 1]], truth[times[i + 1]]
-        rel = lambda x: x.trunk_pos[1] - x.foot_pos[3 * k + 1]
-        v = (rel(b) - rel(a)) / (times[i + 1] - times[i - 1])
+        v = (trunk_y(b, k) - trunk_y(a, k)) / (times[i + 1] - times[i - 1])
         cop = g.cop[1] - g.foot_pos[3 * k + 1]
         print(
             f"{t:.3f} {getattr(s, 'lambda'):+d} | {s.c[2]:+.4f} {s.c[3]:+.3f} | "
